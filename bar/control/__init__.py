@@ -1,0 +1,60 @@
+"""The ros2_control-shaped core: interfaces, the controller interface, registry, manager."""
+
+from bar.control.controller import (
+    ControllerContext,
+    ControllerInterface,
+    LifecycleState,
+    ReturnType,
+)
+from bar.control.interfaces import (
+    COMMAND_INTERFACES,
+    DAMPING,
+    EFFORT,
+    POSITION,
+    STATE_INTERFACES,
+    STIFFNESS,
+    VELOCITY,
+    InterfaceTable,
+    all_command_interfaces,
+    all_state_interfaces,
+    interface_name,
+)
+from bar.control.limits import CommandLimiter, JointLimits
+from bar.control.manager import (
+    ControllerInfo,
+    ControllerLoadError,
+    ControllerManager,
+    FallbackEvent,
+    Strictness,
+    SwitchResult,
+)
+from bar.control.registry import ENTRY_POINT_GROUP, ControllerRegistry, UnknownControllerType
+
+__all__ = [
+    "COMMAND_INTERFACES",
+    "DAMPING",
+    "EFFORT",
+    "ENTRY_POINT_GROUP",
+    "POSITION",
+    "STATE_INTERFACES",
+    "STIFFNESS",
+    "VELOCITY",
+    "CommandLimiter",
+    "ControllerContext",
+    "ControllerInfo",
+    "ControllerInterface",
+    "ControllerLoadError",
+    "ControllerManager",
+    "ControllerRegistry",
+    "FallbackEvent",
+    "InterfaceTable",
+    "JointLimits",
+    "LifecycleState",
+    "ReturnType",
+    "Strictness",
+    "SwitchResult",
+    "UnknownControllerType",
+    "all_command_interfaces",
+    "all_state_interfaces",
+    "interface_name",
+]

@@ -1,0 +1,75 @@
+"""Controller types by name, like pluginlib: ``bar/StandbyController`` → class.
+
+Built-in controllers register themselves; third-party packages add theirs through the
+``bar.controllers`` entry-point group::
+
+    [project.entry-points."bar.controllers"]
+    "acme/WaveController" = "acme_bar.wave:WaveController"
+"""
+
+from __future__ import annotations
+
+import difflib
+import importlib.metadata
+import logging
+
+from bar.control.controller import ControllerInterface
+from bar.errors import BarError
+
+ENTRY_POINT_GROUP = "bar.controllers"
+log = logging.getLogger(__name__)
+
+
+class UnknownControllerType(BarError):
+    """No controller type of that name; the message names the closest known ones."""
+
+    def __init__(self, type_name: str, known: list[str]) -> None:
+        close = difflib.get_close_matches(type_name, known, n=1, cutoff=0.4)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        super().__init__(f"unknown controller type {type_name!r}{hint} Known types: {known}")
+        self.type_name = type_name
+        self.known = known
+        self.suggestion = close[0] if close else None
+
+
+class ControllerRegistry:
+    """Maps type names to controller classes."""
+
+    def __init__(self) -> None:
+        self._types: dict[str, type[ControllerInterface]] = {}
+        self._entry_points_loaded = False
+
+    def register(self, type_name: str, cls: type[ControllerInterface]) -> None:
+        """Add a type; names look like ``package/ClassName``."""
+        if "/" not in type_name:
+            raise ValueError(f"controller type {type_name!r} must look like 'package/ClassName'")
+        self._types[type_name] = cls
+
+    def _load_entry_points(self) -> None:
+        if self._entry_points_loaded:
+            return
+        self._entry_points_loaded = True
+        for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
+            try:
+                cls = ep.load()
+            except Exception as exc:  # a broken plugin must not hide the others
+                log.warning("controller plugin %s (%s) failed to load: %s", ep.name, ep.value, exc)
+                continue
+            if isinstance(cls, type) and issubclass(cls, ControllerInterface):
+                self._types.setdefault(ep.name, cls)
+            else:
+                log.warning("controller plugin %s is not a ControllerInterface", ep.name)
+
+    def names(self) -> list[str]:
+        """Every known type name, sorted."""
+        self._load_entry_points()
+        return sorted(self._types)
+
+    def resolve(self, type_name: str) -> type[ControllerInterface]:
+        """The class for ``type_name``; raises :class:`UnknownControllerType`."""
+        self._load_entry_points()
+        try:
+            return self._types[type_name]
+        except KeyError:
+            raise UnknownControllerType(type_name, self.names()) from None
+

@@ -1,0 +1,28 @@
+"""``bar/ZeroTorqueController``: the startup default and the softest fallback.
+
+Claims all five command interfaces of every joint and writes 0 to each, every tick: no
+stiffness, no damping, no feed-forward torque. The motors are limp.
+"""
+
+from __future__ import annotations
+
+from bar.control import ControllerInterface, ReturnType, all_command_interfaces
+from bar.controllers.params import ControllerParams
+
+
+class ZeroTorqueParams(ControllerParams):
+    """Parameters of ``bar/ZeroTorqueController``: only ``joints``."""
+
+
+class ZeroTorqueController(ControllerInterface):
+    """Writes zero to position, velocity, effort, stiffness and damping of every joint."""
+
+    Params = ZeroTorqueParams
+    params: ZeroTorqueParams
+
+    def command_interface_configuration(self) -> list[str]:
+        return all_command_interfaces(self.params.joints)
+
+    def update(self, time: float, period: float) -> ReturnType:
+        self.command.fill(0.0)
+        return ReturnType.OK

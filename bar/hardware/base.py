@@ -1,0 +1,78 @@
+"""The hardware boundary: a protocol every backend implements, and its state buffers.
+
+The loop calls ``read()`` at the start of every tick and ``write()`` at its end. A
+simulated backend also implements ``step(period)``, which the loop calls after ``write``
+to advance physics in lockstep with the controllers.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+@dataclass(slots=True)
+class HardwareState:
+    """What a backend measured, in preallocated arrays (robot joint order)."""
+
+    position: NDArray[np.float64]
+    velocity: NDArray[np.float64]
+    effort: NDArray[np.float64]
+    imu_orientation: NDArray[np.float64] = field(
+        default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0])
+    )
+    """Base orientation quaternion (w, x, y, z) in the world frame."""
+    imu_angular_velocity: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    imu_linear_acceleration: NDArray[np.float64] = field(
+        default_factory=lambda: np.array([0.0, 0.0, 9.81])
+    )
+    has_imu: bool = True
+    last_update: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    """Per joint, the time (control clock, s) its state was last refreshed."""
+    motor_fault: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    """Per joint, whether the motor reports a fault (where the hardware can tell)."""
+    motor_fault_message: list[str] = field(default_factory=list)
+
+    @classmethod
+    def zeros(cls, n: int) -> HardwareState:
+        """Buffers for ``n`` joints."""
+        return cls(
+            position=np.zeros(n),
+            velocity=np.zeros(n),
+            effort=np.zeros(n),
+            last_update=np.zeros(n),
+            motor_fault=np.zeros(n, dtype=bool),
+            motor_fault_message=[""] * n,
+        )
+
+
+@runtime_checkable
+class Hardware(Protocol):
+    """A robot's motors and sensors, seen from the control loop."""
+
+    joint_names: Sequence[str]
+    state: HardwareState
+
+    def start(self) -> None:
+        """Open devices, enable motors; raise :class:`~bar.errors.HardwareError` if not."""
+
+    def read(self, time: float) -> None:
+        """Refresh ``state``."""
+
+    def write(self, commands: NDArray[np.float64], time: float) -> None:
+        """Send one MIT command per joint (rows: joints; columns: COMMAND_INTERFACES)."""
+
+    def stop(self) -> None:
+        """Put every motor in a safe, passive state and close devices. Idempotent."""
+
+
+@runtime_checkable
+class SimulatedHardware(Hardware, Protocol):
+    """Hardware whose time the loop advances."""
+
+    def step(self, period: float) -> None:
+        """Advance physics by ``period`` seconds under the last written commands."""

@@ -1,0 +1,147 @@
+"""The in-process topic bus.
+
+Two kinds of subscription, as in an rclcpp executor:
+
+* a *callback* subscription runs its callback in the publisher's thread, at publish time
+  (a transport thread for messages from Zenoh; the control thread for local publishers);
+* a *queued* subscription keeps the last ``qos.depth`` messages for its owner to ``take()``
+  when it polls, so a 50 Hz mode manager never runs inside a 500 Hz publisher.
+
+Transient-local publishers keep their last ``depth`` messages for subscribers that join
+later, which is how the mode manager sees ``is_finished`` from a standby controller that
+published before the mode manager subscribed.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections import deque
+from collections.abc import Callable
+from typing import Any, Generic, TypeVar
+
+from bar.transport.qos import QoS, Durability, reliable
+
+T = TypeVar("T")
+log = logging.getLogger(__name__)
+
+
+class Subscription(Generic[T]):
+    """A subscriber's end of a topic; queued subscriptions are polled with :meth:`take`."""
+
+    def __init__(
+        self, bus: Bus, topic: str, qos: QoS, callback: Callable[[T], None] | None
+    ) -> None:
+        self.topic = topic
+        self.qos = qos
+        self._bus = bus
+        self._callback = callback
+        self._queue: deque[T] = deque(maxlen=qos.depth)
+        self.dropped = 0
+
+    def _deliver(self, message: T) -> None:
+        if self._callback is not None:
+            try:
+                self._callback(message)
+            except Exception:
+                # One broken subscriber must not stop delivery to the others, nor the publisher.
+                log.exception("subscriber of %s raised; message dropped", self.topic)
+            return
+        if len(self._queue) == self._queue.maxlen:
+            self.dropped += 1
+        self._queue.append(message)
+
+    def take(self) -> list[T]:
+        """Every queued message, oldest first, emptying the queue."""
+        out: list[T] = []
+        while self._queue:
+            out.append(self._queue.popleft())
+        return out
+
+    def take_latest(self) -> T | None:
+        """The newest queued message (dropping older ones), or None."""
+        latest: T | None = None
+        while self._queue:
+            latest = self._queue.popleft()
+        return latest
+
+    def close(self) -> None:
+        """Stop receiving."""
+        self._bus._remove(self)
+
+
+class Publisher(Generic[T]):
+    """A publisher's end of a topic."""
+
+    def __init__(self, bus: Bus, topic: str, qos: QoS) -> None:
+        self.topic = topic
+        self.qos = qos
+        self._bus = bus
+
+    def publish(self, message: T) -> None:
+        """Deliver ``message`` to every current subscriber (and latch it if transient-local)."""
+        self._bus._publish(self.topic, self.qos, message)
+
+    @property
+    def has_subscribers(self) -> bool:
+        """Whether anyone listens: lets a 500 Hz publisher skip building a message nobody reads."""
+        return bool(self._bus._subs.get(self.topic) or self._bus._taps)
+
+
+class Bus:
+    """Topics by name, within one process. Thread-safe."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._subs: dict[str, list[Subscription[Any]]] = {}
+        self._latched: dict[str, deque[Any]] = {}
+        self._taps: list[Callable[[str, Any], None]] = []
+
+    def publisher(self, topic: str, qos: QoS | None = None) -> Publisher[Any]:
+        """A publisher on ``topic``."""
+        return Publisher(self, topic, qos or reliable())
+
+    def subscribe(
+        self,
+        topic: str,
+        callback: Callable[[Any], None] | None = None,
+        qos: QoS | None = None,
+    ) -> Subscription[Any]:
+        """Subscribe; with no ``callback`` the subscription is queued (poll it with ``take``)."""
+        qos = qos or reliable()
+        sub: Subscription[Any] = Subscription(self, topic, qos, callback)
+        with self._lock:
+            self._subs[topic] = [*self._subs.get(topic, []), sub]
+            backlog = list(self._latched.get(topic, ()))
+        if qos.durability is Durability.TRANSIENT_LOCAL:
+            for message in backlog:
+                sub._deliver(message)
+        return sub
+
+    def tap(self, observer: Callable[[str, Any], None]) -> None:
+        """See every message on every topic (for recorders and bridges)."""
+        with self._lock:
+            self._taps = [*self._taps, observer]
+
+    def latest(self, topic: str) -> Any | None:
+        """The last latched message on a transient-local topic, or None."""
+        with self._lock:
+            kept = self._latched.get(topic)
+            return kept[-1] if kept else None
+
+    def _publish(self, topic: str, qos: QoS, message: Any) -> None:
+        if qos.durability is Durability.TRANSIENT_LOCAL:
+            with self._lock:
+                kept = self._latched.get(topic)
+                if kept is None or kept.maxlen != qos.depth:
+                    kept = self._latched[topic] = deque(kept or (), maxlen=qos.depth)
+                kept.append(message)
+        # Lists are replaced, never mutated, so iterating a snapshot needs no lock.
+        for sub in self._subs.get(topic, ()):
+            sub._deliver(message)
+        for observer in self._taps:
+            observer(topic, message)
+
+    def _remove(self, sub: Subscription[Any]) -> None:
+        with self._lock:
+            self._subs[sub.topic] = [s for s in self._subs.get(sub.topic, []) if s is not sub]
