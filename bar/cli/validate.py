@@ -12,7 +12,7 @@ import os
 import sys
 from pathlib import Path
 
-from bar.config import check_file
+from bar.validation import validate_path
 from bar.errors import Problem
 
 DEFAULT_CONFIG = "configs/bar_lite.yaml"
@@ -35,7 +35,7 @@ def run(args: argparse.Namespace) -> int:
         return 2
     problems: list[Problem] = []
     for f in args.files:
-        _, found = check_file(f)
+        found = validate_path(f).problems
         problems += found
         if args.format == "text":
             for p in found:

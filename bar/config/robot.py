@@ -10,10 +10,20 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
+from bar.config.mode_manager import ModeManagerParams
 from bar.control import JointLimits
+from bar.controllers.params import DEFER_CHECKS
 from bar.hardware import MockHardwareSpec
+from bar.safety.spec import SafetySpec
 
 
 class Spec(BaseModel):
@@ -36,12 +46,15 @@ class JointSpec(Spec):
         default=None, gt=0, description="Largest K_d accepted, N m s/rad (default: robot's)."
     )
 
-    @model_validator(mode="after")
-    def _ordered(self) -> JointSpec:
-        lower, upper = self.position_limits
+    @field_validator("position_limits")
+    @classmethod
+    def _ordered(cls, limits: tuple[float, float]) -> tuple[float, float]:
+        lower, upper = limits
         if not lower < upper:
-            raise ValueError(f"position_limits lower {lower} must be below upper {upper}")
-        return self
+            raise ValueError(
+                f"lower limit {lower} must be below upper limit {upper} (write [lower, upper])"
+            )
+        return limits
 
 
 class RobotSpec(Spec):
@@ -53,7 +66,9 @@ class RobotSpec(Spec):
     damping_limit: float = Field(default=50.0, gt=0, description="Default K_d limit.")
 
     @model_validator(mode="after")
-    def _unique_names(self) -> RobotSpec:
+    def _unique_names(self, info: ValidationInfo) -> RobotSpec:
+        if (info.context or {}).get(DEFER_CHECKS):
+            return self  # the config loader reports duplicates at the line of each one
         seen: set[str] = set()
         for joint in self.joints:
             if joint.name in seen:
@@ -117,9 +132,5 @@ class RobotConfig(Spec):
     robot: RobotSpec
     hardware: HardwareSpec = Field(default_factory=MockHardwareSpec)
     controller_manager: ControllerManagerSpec
-    mode_manager: dict[str, Any] | None = Field(
-        default=None, description="The mode manager's parameters (validated by bar.modes)."
-    )
-    safety: dict[str, Any] | None = Field(
-        default=None, description="The safety monitor's limits (validated by bar.safety)."
-    )
+    mode_manager: ModeManagerParams = Field(default_factory=ModeManagerParams)
+    safety: SafetySpec = Field(default_factory=SafetySpec)

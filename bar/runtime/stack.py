@@ -14,8 +14,13 @@ from bar.control import ControllerManager, ControllerRegistry, ReturnType, Stric
 from bar.controllers import default_registry
 from bar.errors import BarError
 from bar.hardware import Hardware, MockHardware, MockHardwareSpec
+from bar.modes.checks import soft_states
+from bar.modes.mode_manager import ModeManager
+from bar.modes.spec import Chart, load_chart
 from bar.runtime.clock import Clock, SimClock, WallClock
+from bar.safety import SafetyMonitor
 from bar.transport import Bus
+from bar.validation import chart_path
 
 
 class StackError(BarError):
@@ -24,13 +29,18 @@ class StackError(BarError):
 
 @dataclass
 class Stack:
-    """Everything one robot runs: bus, clock, hardware, controller manager."""
+    """Everything one robot runs: bus, clock, hardware, controllers, safety, modes."""
 
     loaded: LoadedConfig
     bus: Bus
     clock: Clock
     hardware: Hardware
     manager: ControllerManager
+    safety: SafetyMonitor
+    chart: Chart
+    mode_manager: ModeManager
+    soft_controllers: tuple[str, ...]
+    """Soft controllers, safest last: where the loop goes if the mode manager dies."""
 
     @property
     def update_rate(self) -> float:
@@ -52,8 +62,13 @@ def build_stack(
     hardware: Hardware | None = None,
     clock: Clock | None = None,
     registry: ControllerRegistry | None = None,
+    chart: Chart | None = None,
 ) -> Stack:
-    """Create, load, configure, and activate the startup controllers."""
+    """Create everything and configure every controller (the loop activates the startup set).
+
+    ``loaded`` should have passed :func:`bar.validation.validate_path`; the chart is read
+    from the robot file's ``mode_manager.statechart`` unless given.
+    """
     hardware = hardware or make_hardware(loaded)
     if clock is None:
         clock = SimClock() if hasattr(hardware, "step") else WallClock()
@@ -68,7 +83,21 @@ def build_stack(
     for name in cm_spec.controllers:
         if manager.configure_controller(name) is not ReturnType.OK:
             raise StackError(f"controller {name} failed to configure; see the log above")
-    return Stack(loaded, bus, clock, hardware, manager)
+    if chart is None:
+        chart = load_chart(chart_path(loaded))
+    types = {n: s.type for n, s in cm_spec.controllers.items()}
+    soft = soft_states(chart, types)
+    mode_manager = ModeManager(
+        loaded.config.mode_manager, chart, manager, bus, clock.now, soft_states=soft
+    )
+    safety = SafetyMonitor(loaded.config.safety, loaded.robot.joint_limits(), bus)
+    error_controller = chart.controller_of(chart.spec.error_state)
+    initial_controller = chart.controller_of(chart.spec.initial)
+    soft_controllers = tuple(
+        dict.fromkeys(c for c in (error_controller, initial_controller) if c is not None)
+    )
+    return Stack(loaded, bus, clock, hardware, manager, safety, chart, mode_manager,
+                 soft_controllers)
 
 
 def activate_startup_controllers(stack: Stack) -> None:

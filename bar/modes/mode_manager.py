@@ -1,0 +1,255 @@
+"""The mode manager node: joy, triggers, standby state and safety → statechart events.
+
+It runs in the control thread, called by the loop every tick:
+
+* :meth:`ModeManager.on_safety` — every tick, with the safety monitor's status. A non-OK
+  status while the chart is in a stiff state sends ``safety_fault`` at once, so damping is
+  active in the same tick the fault was detected.
+* :meth:`ModeManager.on_fallback` — when the controller manager fell back; the chart
+  follows with ``fallback`` events until it names the controller that is really active.
+* :meth:`ModeManager.tick` — every tick, but does its work at ``tick_rate_hz``: joy
+  samples, queued triggers from other threads, ``/control_mode`` telemetry.
+
+Trigger services (``/bar/mode/<intent>``) are :meth:`ModeManager.trigger`; called from
+another thread, the request waits for the control thread to handle it at its next tick.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Callable, Sequence
+from concurrent.futures import Future
+from dataclasses import dataclass
+
+from bar.config.mode_manager import ModeManagerParams
+from bar.control import ControllerManager, FallbackEvent, Strictness, SwitchResult
+from bar.modes.joy import JoyDecoder
+from bar.modes.machine import ModeChart, Outcome
+from bar.modes.spec import FALLBACK, SAFETY_FAULT, Chart, Intent
+from bar.msgs import ControlMode, Header, Joy, SafetyStatus, StandbyState
+from bar.transport import Bus, latched, reliable
+
+log = logging.getLogger(__name__)
+
+JOY_TOPIC = "/joy"
+CONTROL_MODE_TOPIC = "/control_mode"
+TRIGGER_PREFIX = "/bar/mode/"
+TRIGGER_TIMEOUT_S = 2.0
+INTENTS = tuple(i.value for i in Intent)
+
+
+@dataclass(frozen=True, slots=True)
+class TriggerResult:
+    """A trigger service's answer (std_srvs/Trigger)."""
+
+    success: bool
+    message: str
+
+
+@dataclass(frozen=True, slots=True)
+class TransitionRecord:
+    """One transition the chart took: when, from, to, on which event, and why."""
+
+    t: float
+    source: str
+    target: str
+    event: str
+    cause: str
+
+
+class ModeManager:
+    """Drives the statechart from operator input, safety and the controller manager."""
+
+    def __init__(
+        self,
+        params: ModeManagerParams,
+        chart: Chart,
+        manager: ControllerManager,
+        bus: Bus,
+        now: Callable[[], float],
+        soft_states: Sequence[str] = (),
+    ) -> None:
+        self.params = params
+        self.manager = manager
+        self.bus = bus
+        self.now = now
+        self.chart = ModeChart(chart, self._switch_to)
+        self.soft_states = set(soft_states)
+        self.joy = JoyDecoder(params.joy)
+        self.transitions: list[TransitionRecord] = []
+        self.refusals: list[tuple[float, str, str]] = []
+        self.last_refused_intent = ""
+        self.last_refusal_reason = ""
+        self.quit_requested = False
+        self._period = 1.0 / params.tick_rate_hz
+        self._next_tick = 0.0
+        self._entered_at = now()
+        self._control_thread = threading.get_ident()
+        self._pending: list[tuple[str, Future[TriggerResult]]] = []
+        self._pending_lock = threading.Lock()
+        self._standby_finished = False
+        self._safety_ok = True
+        self._joy_sub = bus.subscribe(JOY_TOPIC, qos=reliable(10))
+        self._standby_sub = bus.subscribe(
+            params.standby_state_topic, self._on_standby_state, latched()
+        )
+        self._mode_pub = bus.publisher(CONTROL_MODE_TOPIC, reliable(1))
+        self._warned_short_joy = False
+
+    # ----------------------------------------------------------------- inputs
+    def _on_standby_state(self, msg: StandbyState) -> None:
+        self._standby_finished = bool(msg.is_finished)
+
+    @property
+    def state(self) -> str:
+        """The chart's current atomic state."""
+        return self.chart.state
+
+    def _guards(self) -> None:
+        self.chart.set_guards(standby_finished=self._standby_finished, safety_ok=self._safety_ok)
+
+    def on_safety(self, status: SafetyStatus) -> None:
+        """Called every control tick with the safety monitor's status."""
+        self._safety_ok = status.ok
+        if status.ok or self.chart.state in self.soft_states or self.chart.is_terminated:
+            return
+        outcome = self._send(SAFETY_FAULT, f"safety: {status.message}")
+        if not outcome.moved and self.chart.state not in self.soft_states:
+            log.critical("safety fault but the chart could not leave %s (%s); forcing zero "
+                         "torque", outcome.source, outcome.reason)
+            self._force_soft(f"safety fault: {status.message}")
+
+    def on_fallback(self, events: Sequence[FallbackEvent]) -> None:
+        """Called when the controller manager fell back: mirror it in the chart."""
+        for event in events:
+            self._follow_manager(f"fallback: {event.failed} ({event.reason})")
+
+    def trigger(self, intent: str) -> TriggerResult:
+        """A trigger service call; thread-safe."""
+        if intent not in INTENTS:
+            return TriggerResult(False, f"unknown intent {intent!r}; known: {list(INTENTS)}")
+        if threading.get_ident() == self._control_thread:
+            return self._intent(intent, "trigger")
+        future: Future[TriggerResult] = Future()
+        with self._pending_lock:
+            self._pending.append((intent, future))
+        try:
+            return future.result(timeout=TRIGGER_TIMEOUT_S)
+        except TimeoutError:
+            return TriggerResult(False, f"{intent}: the control loop did not answer in time")
+
+    def tick(self, time: float) -> None:
+        """Every control tick; work happens at ``tick_rate_hz``."""
+        if time < self._next_tick:
+            return
+        self._next_tick = time + self._period
+        for msg in self._joy_sub.take():
+            self._on_joy(msg)
+        if self._pending:
+            with self._pending_lock:
+                pending, self._pending = self._pending, []
+            for intent, future in pending:
+                future.set_result(self._intent(intent, "trigger"))
+        self._publish_mode(time)
+
+    def _on_joy(self, msg: Joy) -> None:
+        if len(msg.buttons) <= self.joy.highest_button and not self._warned_short_joy:
+            log.warning("/joy has %d buttons; bindings use index %d", len(msg.buttons),
+                        self.joy.highest_button)
+            self._warned_short_joy = True
+        for intent in self.joy.update(msg.buttons):
+            self._intent(intent, "joy")
+
+    # --------------------------------------------------------------- handling
+    def _intent(self, intent: str, cause: str) -> TriggerResult:
+        outcome = self._send(intent, cause)
+        if outcome.moved:
+            return TriggerResult(True, outcome.message)
+        self.last_refused_intent = intent
+        self.last_refusal_reason = outcome.reason
+        self.refusals.append((self.now(), intent, outcome.reason))
+        log.info("%s", outcome.message)
+        return TriggerResult(False, outcome.message)
+
+    def _send(self, event: str, cause: str) -> Outcome:
+        self._guards()
+        outcome = self.chart.send(event)
+        if outcome.moved:
+            self._record(outcome, cause)
+        if outcome.error:
+            log.error("statechart error on %s: %s", event, outcome.error)
+        if self.chart.is_terminated:
+            self.quit_requested = True
+        self._follow_manager(f"resync after {event}")
+        return outcome
+
+    def _record(self, outcome: Outcome, cause: str) -> None:
+        t = self.now()
+        self.transitions.append(TransitionRecord(t, outcome.source, outcome.target,
+                                                 outcome.event, cause))
+        self._entered_at = t
+        log.info("%.3f s  %s → %s on %s (%s)", t, outcome.source, outcome.target,
+                 outcome.event, cause)
+
+    def active_mode_controllers(self) -> list[str]:
+        """Active controllers that claim command interfaces."""
+        m = self.manager
+        return [c for c in m.active_controllers() if m.holds_commands(c)]
+
+    def _switch_to(self, controller: str) -> SwitchResult:
+        active = self.active_mode_controllers()
+        if active == [controller]:
+            return SwitchResult(True)
+        return self.manager.switch_controller(
+            activate=[controller],
+            deactivate=[c for c in active if c != controller],
+            strictness=Strictness.STRICT,
+        )
+
+    def _follow_manager(self, cause: str) -> None:
+        """Send ``fallback`` until the chart names the active controller."""
+        for _ in range(len(self.chart.chart.states) + 1):
+            active = self.active_mode_controllers()
+            if self.chart.is_terminated or active == [self.chart.controller]:
+                return
+            if self.chart.why_not(FALLBACK):
+                break
+            outcome = self.chart.send(FALLBACK)
+            if not outcome.moved:
+                break
+            self._record(outcome, cause)
+        active = self.active_mode_controllers()
+        if self.chart.is_terminated or active == [self.chart.controller]:
+            return
+        log.critical("chart in %s (controller %s) but the active controllers are %s",
+                     self.chart.state, self.chart.controller, active)
+
+    def _force_soft(self, cause: str) -> None:
+        """Last resort: deactivate every mode controller, activate zero torque, follow."""
+        zero = self.chart.chart.controller_of(self.chart.chart.spec.initial)
+        active = self.active_mode_controllers()
+        if zero is not None:
+            self.manager.switch_controller(
+                activate=[zero] if zero not in active else [],
+                deactivate=[c for c in active if c != zero],
+                strictness=Strictness.BEST_EFFORT,
+            )
+        self._follow_manager(cause)
+
+    # -------------------------------------------------------------- telemetry
+    def control_mode(self, time: float) -> ControlMode:
+        """The current telemetry message."""
+        active = self.active_mode_controllers()
+        return ControlMode(
+            Header(time),
+            self.chart.state,
+            active[0] if active else "",
+            time - self._entered_at,
+            self.last_refused_intent,
+            self.last_refusal_reason,
+        )
+
+    def _publish_mode(self, time: float) -> None:
+        if self._mode_pub.has_subscribers:
+            self._mode_pub.publish(self.control_mode(time))

@@ -1,0 +1,150 @@
+"""The safety monitor: checks measured state every control tick.
+
+It looks at joint positions (limits plus a margin), velocities, efforts, base tilt from the
+IMU (the angle between the base's z axis and the world's, from projected gravity), stale
+state, non-finite values (measured, or commanded by a controller in the last cycle), motor
+fault flags, and faults injected on purpose (tests, ``bar sim --script 3.0:fault:tilt``).
+
+The fast path — nothing wrong, nothing changed — is a handful of in-place numpy
+comparisons and returns the same OK status object, allocating nothing. A status is
+published on ``/safety_status`` when it changes and at ``publish_rate_hz`` otherwise.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from bar.control import JointLimits
+from bar.hardware.base import HardwareState
+from bar.msgs import Fault, FaultKind, Header, SafetyStatus
+from bar.safety.spec import SafetySpec
+from bar.transport import Bus, latched
+
+SAFETY_TOPIC = "/safety_status"
+
+
+def tilt_from_quaternion(w: float, x: float, y: float, z: float) -> float:
+    """Angle (rad) between the body z axis and the world z axis."""
+    # R[2,2] of the rotation = cos(tilt) = the z component of projected gravity, negated.
+    cos_tilt = 1.0 - 2.0 * (x * x + y * y)
+    return math.acos(max(-1.0, min(1.0, cos_tilt)))
+
+
+def _keys(faults: list[Fault]) -> list[tuple[FaultKind, str]]:
+    return [(f.kind, f.joint) for f in faults]
+
+
+class SafetyMonitor:
+    """Turns hardware state into a :class:`SafetyStatus` each tick."""
+
+    def __init__(self, spec: SafetySpec, limits: Sequence[JointLimits], bus: Bus) -> None:
+        self.spec = spec
+        self.names = [lim.name for lim in limits]
+        n = len(limits)
+        self._lower = np.array([lim.position_min - spec.position_margin for lim in limits])
+        self._upper = np.array([lim.position_max + spec.position_margin for lim in limits])
+        self._vmax = np.array([lim.velocity_max * spec.velocity_factor for lim in limits])
+        self._tmax = np.array([lim.effort_max * spec.effort_factor for lim in limits])
+        self._bad = np.zeros(n, dtype=bool)
+        self._scratch = np.zeros(n)
+        self._timeout = spec.state_timeout_ms / 1000.0
+        self._publish_every = 1.0 / spec.publish_rate_hz
+        self._next_publish = 0.0
+        self._pub = bus.publisher(SAFETY_TOPIC, latched())
+        self._ok = SafetyStatus(ok=True, message="ok")
+        self.status = self._ok
+        self.injected: dict[str, Fault] = {}
+        self.fault_count = 0
+        """How many times the status went from OK to a fault."""
+
+    def inject(self, kind: str, joint: str = "") -> None:
+        """Raise a fault on purpose until :meth:`clear_injected` (``kind``: any FaultKind value
+        or a free word such as ``tilt``)."""
+        try:
+            fault_kind = FaultKind(kind)
+        except ValueError:
+            fault_kind = FaultKind.INJECTED
+        self.injected[kind] = Fault(fault_kind, joint, float("nan"), float("nan"))
+
+    def clear_injected(self, kind: str | None = None) -> None:
+        """Remove one injected fault, or all of them."""
+        if kind is None:
+            self.injected.clear()
+        else:
+            self.injected.pop(kind, None)
+
+    def check(self, time: float, state: HardwareState, commands_finite: bool = True) -> SafetyStatus:
+        """The status for this tick (published when it changes)."""
+        faults = self._faults(time, state, commands_finite)
+        if faults:
+            message = "; ".join(str(f) for f in faults[:4])
+            if len(faults) > 4:
+                message += f"; and {len(faults) - 4} more"
+            status = SafetyStatus(Header(time), False, faults, message)
+            changed = self.status.ok or _keys(self.status.faults) != _keys(faults)
+            if self.status.ok:
+                self.fault_count += 1
+        else:
+            status = self._ok
+            changed = not self.status.ok
+        self.status = status
+        if changed or time >= self._next_publish:
+            self._next_publish = time + self._publish_every
+            if status.ok:
+                status.header.stamp = time
+            self._pub.publish(status)
+        return status
+
+    def _flag(
+        self, faults: list[Fault], kind: FaultKind, values: np.ndarray, limits: np.ndarray
+    ) -> None:
+        for i in np.flatnonzero(self._bad):
+            faults.append(Fault(kind, self.names[i], float(values[i]), float(limits[i])))
+
+    def _faults(self, time: float, s: HardwareState, commands_finite: bool) -> list[Fault]:
+        faults: list[Fault] = []
+        bad = self._bad
+        q, dq, tau = s.position, s.velocity, s.effort
+        if not math.isfinite(float(q.sum() + dq.sum() + tau.sum())):
+            np.logical_not(np.isfinite(q) & np.isfinite(dq) & np.isfinite(tau), out=bad)
+            self._flag(faults, FaultKind.NON_FINITE, q, self._upper)
+            return faults + list(self.injected.values())
+        if not commands_finite:
+            faults.append(Fault(FaultKind.NON_FINITE, "", float("nan"), float("nan")))
+        np.less(q, self._lower, out=bad)
+        if bad.any():
+            self._flag(faults, FaultKind.POSITION_LIMIT, q, self._lower)
+        np.greater(q, self._upper, out=bad)
+        if bad.any():
+            self._flag(faults, FaultKind.POSITION_LIMIT, q, self._upper)
+        np.abs(dq, out=self._scratch)
+        np.greater(self._scratch, self._vmax, out=bad)
+        if bad.any():
+            self._flag(faults, FaultKind.VELOCITY_LIMIT, dq, self._vmax)
+        np.abs(tau, out=self._scratch)
+        np.greater(self._scratch, self._tmax, out=bad)
+        if bad.any():
+            self._flag(faults, FaultKind.EFFORT_LIMIT, tau, self._tmax)
+        if len(s.last_update):
+            np.subtract(time, s.last_update, out=self._scratch)
+            np.greater(self._scratch, self._timeout, out=bad)
+            if bad.any():
+                self._flag(faults, FaultKind.STALE_STATE, self._scratch,
+                           np.full(len(bad), self._timeout))
+        if self.spec.motor_faults and s.motor_fault.any():
+            for i in np.flatnonzero(s.motor_fault):
+                faults.append(Fault(FaultKind.MOTOR_FAULT, self.names[i], 1.0, 0.0))
+        if self.spec.max_tilt is not None and s.has_imu:
+            w, x, y, z = s.imu_orientation
+            if not math.isfinite(w + x + y + z):
+                faults.append(Fault(FaultKind.NON_FINITE, "imu", float("nan"), float("nan")))
+            else:
+                tilt = tilt_from_quaternion(w, x, y, z)
+                if tilt > self.spec.max_tilt:
+                    faults.append(Fault(FaultKind.TILT, "", tilt, self.spec.max_tilt))
+        if self.injected:
+            faults += self.injected.values()
+        return faults

@@ -1,0 +1,101 @@
+"""Everything ``bar validate`` checks, in one place: the robot file, then its statechart.
+
+A path may be a robot file, a ROS 2 controller parameter file, or a statechart file.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from bar.config import LoadedConfig, check_file, load_yaml
+from bar.config.checks import Checker, claims_commands
+from bar.errors import ConfigError, Problem
+from bar.modes.checks import ControllerFacts, check_chart
+from bar.modes.joy import binding_problems
+from bar.modes.spec import Chart, load_chart
+from bar.controllers import default_registry
+
+
+@dataclass
+class Report:
+    """The outcome of validating one file."""
+
+    path: Path
+    loaded: LoadedConfig | None = None
+    chart: Chart | None = None
+    problems: list[Problem] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        """Whether nothing is wrong."""
+        return not self.problems
+
+
+def controller_facts(loaded: LoadedConfig) -> ControllerFacts:
+    """What the chart checks need from the robot's controllers."""
+    registry = default_registry()
+    raw = {n: {"type": s.type} for n, s in loaded.config.controller_manager.controllers.items()}
+    return ControllerFacts(
+        types={n: s.type for n, s in loaded.config.controller_manager.controllers.items()},
+        fallbacks={n: list(s.fallback_controllers)
+                   for n, s in loaded.config.controller_manager.controllers.items()},
+        mode_controllers=frozenset(
+            n for n in raw if claims_commands(raw, loaded.params, n, registry, loaded.robot)
+        ),
+    )
+
+
+def chart_path(loaded: LoadedConfig) -> Path:
+    """Where the robot file's statechart is."""
+    return (loaded.path.parent / loaded.config.mode_manager.statechart).resolve()
+
+
+def _is_chart_file(path: Path) -> bool:
+    try:
+        data, _ = load_yaml(path)
+    except ConfigError:
+        return False
+    return isinstance(data, dict) and "statechart" in data
+
+
+def validate_path(path: str | Path) -> Report:
+    """Check one file completely."""
+    path = Path(path)
+    report = Report(path)
+    if _is_chart_file(path):
+        try:
+            report.chart = load_chart(path)
+        except ConfigError as exc:
+            report.problems = exc.problems
+            return report
+        report.problems = check_chart(report.chart, None)
+        return report
+    loaded, problems = check_file(path)
+    report.loaded, report.problems = loaded, problems
+    if loaded is None:
+        return report
+    checker = Checker(loaded.positions)
+    mm = loaded.config.mode_manager
+    for param, message in binding_problems(mm.joy):
+        checker.add(("mode_manager", "joy", param), message)
+    if mm.tick_rate_hz > loaded.config.controller_manager.update_rate:
+        checker.add(("mode_manager", "tick_rate_hz"),
+                    f"tick_rate_hz {mm.tick_rate_hz} is above the control rate "
+                    f"{loaded.config.controller_manager.update_rate}")
+    report.problems += checker.problems
+    cpath = chart_path(loaded)
+    try:
+        report.chart = load_chart(cpath)
+    except ConfigError as exc:
+        if not cpath.is_file():
+            checker = Checker(loaded.positions)
+            checker.add(("mode_manager", "statechart"), f"statechart file {cpath} does not exist")
+            report.problems += checker.problems
+        else:
+            report.problems += exc.problems
+        return report
+    report.problems += check_chart(report.chart, controller_facts(loaded))
+    if report.problems:
+        report.loaded = None
+    return report
