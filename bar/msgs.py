@@ -8,7 +8,7 @@ from outside the process checks it (see ``RemotePolicyController``).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 
 import numpy as np
 from numpy.typing import NDArray
@@ -89,7 +89,7 @@ class StandbyState:
     progress: float = 0.0
 
 
-class FaultKind(str, Enum):
+class FaultKind(StrEnum):
     """What a safety fault is about."""
 
     POSITION_LIMIT = "position_limit"

@@ -10,11 +10,11 @@ from pathlib import Path
 
 from bar.config import LoadedConfig, check_file, load_yaml
 from bar.config.checks import Checker, claims_commands
+from bar.controllers import default_registry
 from bar.errors import ConfigError, Problem
 from bar.modes.checks import ControllerFacts, check_chart
 from bar.modes.joy import binding_problems
 from bar.modes.spec import Chart, load_chart
-from bar.controllers import default_registry
 
 
 @dataclass

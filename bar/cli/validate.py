@@ -1,7 +1,7 @@
 """``bar validate [FILE ...]``: check robot files before anything moves.
 
 Exit 0 when every file is valid, 1 when any problem was found (all of them printed), 2 for
-usage errors or unreadable files.
+usage errors or unreadable files (the readable ones are still checked and reported).
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ import os
 import sys
 from pathlib import Path
 
-from bar.validation import validate_path
 from bar.errors import Problem
+from bar.validation import validate_path
 
 DEFAULT_CONFIG = "configs/bar_lite.yaml"
 
@@ -26,15 +26,29 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.set_defaults(run=run)
 
 
+def unreadable_reason(file: str) -> str | None:
+    """Why ``file`` cannot be read as a file, or None when it can."""
+    path = Path(file)
+    if not path.exists():
+        return "no such file"
+    if path.is_dir():
+        return "is a directory, not a file"
+    if not path.is_file():
+        return "not a regular file"
+    if not os.access(path, os.R_OK):
+        return "permission denied"
+    return None
+
+
 def run(args: argparse.Namespace) -> int:
-    """Check every file; print every problem."""
-    unreadable = [f for f in args.files if not (Path(f).is_file() and os.access(f, os.R_OK))]
-    if unreadable:
-        for f in unreadable:
-            print(f"bar validate: cannot read {f}: no such file or not readable", file=sys.stderr)
-        return 2
+    """Check every readable file; print every problem; then every file that cannot be read."""
+    unreadable = {f: why for f in args.files if (why := unreadable_reason(f)) is not None}
+    for f, why in unreadable.items():
+        print(f"bar validate: cannot read {f}: {why}", file=sys.stderr)
     problems: list[Problem] = []
     for f in args.files:
+        if f in unreadable:
+            continue
         found = validate_path(f).problems
         problems += found
         if args.format == "text":
@@ -46,4 +60,6 @@ def run(args: argparse.Namespace) -> int:
                 print(f"{f}: OK")
     if args.format == "json":
         print(json.dumps([p.as_dict() for p in problems], indent=2))
+    if unreadable:
+        return 2
     return 1 if problems else 0

@@ -12,7 +12,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from bar.config.pydantic_errors import validation_problems
-from bar.config.robot import ControllerManagerSpec, RobotSpec
+from bar.config.robot import ControllerManagerSpec, ControllerSpec, RobotSpec
 from bar.config.yaml_source import KeyPath, Positions, format_path
 from bar.control import ControllerContext, ControllerRegistry, UnknownControllerType
 from bar.control.interfaces import split_interface_name
@@ -32,13 +32,39 @@ class Checker:
         self.problems: list[Problem] = []
 
     def add(self, path: KeyPath, message: str) -> None:
-        """Record a problem at ``path``."""
-        self.problems.append(Problem(self.positions.lookup(path), format_path(path), message))
+        """Record a problem at ``path`` (named as written in the file it points into)."""
+        self.problems.append(
+            Problem(self.positions.lookup(path), format_path(self.positions.written(path)), message)
+        )
 
 
 def _closest(name: str, known: list[str]) -> str:
-    close = difflib.get_close_matches(name, known, n=1, cutoff=0.5)
+    """``; did you mean 'x'?`` for a near miss (a typo, or a name given only in part)."""
+    close = difflib.get_close_matches(name, known, n=1, cutoff=0.7)
+    if not close:
+        close = [k for k in known if name and name in k][:1]
     return f"; did you mean {close[0]!r}?" if close else ""
+
+
+def check_robot_joints(checker: Checker, raw_robot: Any) -> None:
+    """Every joint name appears once; a repeat is reported where it is written again."""
+    joints = raw_robot.get("joints") if isinstance(raw_robot, dict) else None
+    if not isinstance(joints, list):
+        return
+    first: dict[str, int] = {}
+    for i, joint in enumerate(joints):
+        name = joint.get("name") if isinstance(joint, dict) else None
+        if not isinstance(name, str):
+            continue
+        if name in first:
+            where = checker.positions.lookup(("robot", "joints", first[name], "name"))
+            checker.add(
+                ("robot", "joints", i, "name"),
+                f"joint {name!r} is listed twice (first as robot.joints[{first[name]}], "
+                f"line {where.line})",
+            )
+        else:
+            first[name] = i
 
 
 def check_controller_params(
@@ -59,9 +85,9 @@ def check_controller_params(
             checker.add((*base, "type"), str(exc))
             continue
         params_cls = cls.Params
-        raw_params = raw.get("params") or {}
+        raw_params = raw.get("params", {})
         if not isinstance(raw_params, dict):
-            continue
+            continue  # the schema check already reported it
         try:
             params = params_cls.model_validate(raw_params, context={DEFER_CHECKS: True})
         except ValidationError as exc:
@@ -75,7 +101,8 @@ def check_controller_params(
             checker.add((*base, "params", key), message)
         if robot is not None:
             _check_against_robot(checker, (*base, "params"), params, robot)
-            _check_claims(checker, base, name, cls, params, robot)
+            if not _check_claims(checker, base, name, cls, params, robot):
+                continue
         out[name] = params
     return out
 
@@ -131,7 +158,12 @@ def _check_claims(
     cls: type,
     params: ControllerParams,
     robot: RobotSpec,
-) -> None:
+) -> bool:
+    """Whether the controller can be created and claims only joints of the robot.
+
+    Joints listed in ``params.joints`` were already checked; this catches a controller that
+    claims others (a broadcaster, say, or a third-party type with its own naming).
+    """
     # Instantiating is side-effect free (subscriptions happen in on_configure): it asks the
     # controller itself which interfaces it will claim.
     context = ControllerContext(name, Bus(), lambda: 0.0, 500.0, tuple(robot.joint_names))
@@ -141,13 +173,16 @@ def _check_claims(
         read = controller.state_interface_configuration()
     except Exception as exc:
         checker.add(base, f"controller {name} could not be created: {exc}")
-        return
+        return False
     known = set(robot.joint_names)
     for iface in [*claimed, *read]:
         joint, _ = split_interface_name(iface)
+        if joint in params.joints:
+            continue  # reported by _check_against_robot, at its line
         if joint not in known:
             checker.add(base, f"claims {iface}, but {joint!r} is not a joint of the robot")
-            return
+            return False
+    return True
 
 
 def claims_commands(
@@ -158,6 +193,33 @@ def claims_commands(
     cls = registry.resolve(raw_controllers[name]["type"])
     context = ControllerContext(name, Bus(), lambda: 0.0, 500.0, tuple(robot.joint_names))
     return bool(cls(params[name], context).command_interface_configuration())
+
+
+def lenient_controller_manager(raw: Any) -> ControllerManagerSpec:
+    """The parts of an unvalidated ``controller_manager`` mapping that make sense.
+
+    Used when the schema check failed somewhere, so the fallback and startup checks still
+    run on what is there (the schema errors themselves are already reported).
+    """
+    raw = raw if isinstance(raw, dict) else {}
+    entries = raw.get("controllers")
+    controllers: dict[str, ControllerSpec] = {}
+    for name, entry in (entries if isinstance(entries, dict) else {}).items():
+        entry = entry if isinstance(entry, dict) else {}
+        fallbacks = entry.get("fallback_controllers")
+        controllers[name] = ControllerSpec.model_construct(
+            type=entry.get("type") if isinstance(entry.get("type"), str) else "",
+            params={},
+            fallback_controllers=[f for f in fallbacks if isinstance(f, str)]
+            if isinstance(fallbacks, list)
+            else [],
+        )
+    startup = raw.get("startup_controllers")
+    if startup is not None:
+        startup = [s for s in startup if isinstance(s, str)] if isinstance(startup, list) else []
+    return ControllerManagerSpec.model_construct(
+        controllers=controllers, startup_controllers=startup
+    )
 
 
 def check_controller_manager(

@@ -3,21 +3,32 @@
 The result is plain Python data (dicts, lists, str/int/float/bool/None) plus a
 :class:`Positions` map from key paths to :class:`~bar.errors.Location`, so any later
 check — pydantic's or ours — can say ``FILE:LINE:COLUMN: key.path: message``.
+
+Mapping keys are names, as in a ROS 2 parameter file: a scalar key that YAML reads as a
+number or a boolean (``1:``, ``true:``) becomes the text it stands for; a list or mapping
+used as a key is an error. A file that cannot be parsed — bad syntax, a duplicate key, a
+byte that is not UTF-8 — is a :class:`~bar.errors.ConfigError` located at the offending
+line and column.
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 from ruamel.yaml import YAML
 from ruamel.yaml.comments import CommentedMap, CommentedSeq
+from ruamel.yaml.constructor import DuplicateKeyError
 from ruamel.yaml.error import MarkedYAMLError, YAMLError
+from ruamel.yaml.reader import ReaderError
 
 from bar.errors import ConfigError, Location, Problem
 
 KeyPath = tuple[str | int, ...]
+
+_DUPLICATE = re.compile(r'found duplicate key "(.*)" with value "(.*)" \(original value: "(.*)"\)')
 
 
 def format_path(path: Iterable[str | int]) -> str:
@@ -32,11 +43,17 @@ def format_path(path: Iterable[str | int]) -> str:
 
 
 class Positions:
-    """Key path → where it was written. Unknown paths resolve to their nearest ancestor."""
+    """Key path → where it was written. Unknown paths resolve to their nearest ancestor.
+
+    Paths copied from another file with :meth:`graft` also remember how they are spelled
+    there (:meth:`written`), so a problem found in a ROS 2 parameter file names the keys of
+    that file, not bar's equivalent ones.
+    """
 
     def __init__(self, file: str) -> None:
         self.file = file
         self._where: dict[KeyPath, Location] = {(): Location(file, 1, 1)}
+        self._written: dict[KeyPath, KeyPath] = {}
 
     def set(self, path: KeyPath, location: Location) -> None:
         """Record where ``path`` was written."""
@@ -50,28 +67,73 @@ class Positions:
                 return found
         return Location(self.file, 1, 1)
 
+    def written(self, path: KeyPath) -> KeyPath:
+        """``path`` spelled as in the file it came from (itself unless grafted)."""
+        for end in range(len(path), 0, -1):
+            source = self._written.get(tuple(path[:end]))
+            if source is not None:
+                return source + tuple(path[end:])
+        return tuple(path)
+
     def graft(self, other: Positions, source: KeyPath, target: KeyPath) -> None:
         """Copy ``other``'s positions under ``source`` so they answer for ``target``."""
         n = len(source)
         for path, location in other._where.items():
             if path[:n] == source:
                 self._where[target + path[n:]] = location
+        self._written[target] = other.written(source)
 
 
-def _plain(node: Any, path: KeyPath, positions: Positions) -> Any:
+def _key_name(key: Any) -> str | None:
+    """A mapping key as the name it stands for; None for a list or mapping used as a key."""
+    if isinstance(key, str):
+        return str(key)
+    if key is None:
+        return "null"
+    if isinstance(key, bool):
+        return "true" if key else "false"
+    if isinstance(key, int | float):
+        return str(key)
+    if isinstance(key, tuple | list | dict | CommentedMap | CommentedSeq):
+        return None
+    return str(key)  # dates and other YAML scalars
+
+
+def _key_location(node: CommentedMap, key: Any, file: str) -> Location:
+    """Where ``key`` of ``node`` was written; a key merged in by ``<<:`` is found at its source."""
+    try:
+        line, col = node.lc.key(key)
+        return Location(file, line + 1, col + 1)
+    except (KeyError, TypeError):
+        pass
+    for merged in getattr(node, "merge", None) or []:
+        # ruamel.yaml keeps the maps merged in with ``<<:`` (bare, or as (index, map))
+        source = merged[1] if isinstance(merged, tuple) else merged
+        if isinstance(source, CommentedMap) and key in source:
+            return _key_location(source, key, file)
+    return Location(file, (node.lc.line or 0) + 1, (node.lc.col or 0) + 1)
+
+
+def _plain(node: Any, path: KeyPath, positions: Positions, problems: list[Problem]) -> Any:
     if isinstance(node, CommentedMap):
         out: dict[Any, Any] = {}
         for key, value in node.items():
-            line, col = node.lc.key(key)
-            positions.set((*path, key), Location(positions.file, line + 1, col + 1))
-            out[key] = _plain(value, (*path, key), positions)
+            where = _key_location(node, key, positions.file)
+            name = _key_name(key)
+            if name is None:
+                problems.append(
+                    Problem(where, format_path(path), "a key must be a name, not a list or mapping")
+                )
+                continue
+            positions.set((*path, name), where)
+            out[name] = _plain(value, (*path, name), positions, problems)
         return out
     if isinstance(node, CommentedSeq):
         items: list[Any] = []
         for i, value in enumerate(node):
             line, col = node.lc.item(i)
             positions.set((*path, i), Location(positions.file, line + 1, col + 1))
-            items.append(_plain(value, (*path, i), positions))
+            items.append(_plain(value, (*path, i), positions, problems))
         return items
     if isinstance(node, bool) or node is None:
         return node
@@ -84,6 +146,72 @@ def _plain(node: Any, path: KeyPath, positions: Positions) -> Any:
     return node
 
 
+def _map_path(node: Any, line: int, col: int, path: KeyPath = ()) -> KeyPath | None:
+    """The key path of the mapping that starts at 0-based ``line``/``col``, if any."""
+    if isinstance(node, CommentedMap):
+        if (node.lc.line, node.lc.col) == (line, col):
+            return path
+        items: Iterable[tuple[Any, Any]] = node.items()
+    elif isinstance(node, CommentedSeq):
+        items = enumerate(node)
+    else:
+        return None
+    for key, value in items:
+        name = key if isinstance(key, int) and isinstance(node, CommentedSeq) else _key_name(key)
+        if name is None:
+            continue
+        found = _map_path(value, line, col, (*path, name))
+        if found is not None:
+            return found
+    return None
+
+
+def _duplicate_key_problem(exc: DuplicateKeyError, text: str, file: str) -> Problem:
+    """'key "x" is given twice', at the second one, naming the key path when it can."""
+    mark = exc.problem_mark
+    where = Location(file, mark.line + 1, mark.column + 1) if mark else Location(file, 1, 1)
+    found = _DUPLICATE.search(str(exc.problem or ""))
+    if not found:
+        return Problem(where, "", f"not valid YAML: {exc.problem}")
+    key, value, first = found.groups()
+    path = ""
+    if exc.context_mark is not None:
+        yaml = YAML(typ="rt")
+        yaml.allow_duplicate_keys = True
+        try:
+            document = yaml.load(text)
+            parent = _map_path(document, exc.context_mark.line, exc.context_mark.column)
+        except Exception:  # the path is a courtesy; the message stands without it
+            parent = None
+        if parent is not None:
+            path = format_path((*parent, key))
+    return Problem(
+        where, path, f"duplicate key {key!r}: given again as {value}, already set to {first}"
+    )
+
+
+def _marked_problem(exc: MarkedYAMLError, file: str) -> Problem:
+    mark = exc.problem_mark or exc.context_mark
+    where = Location(file, mark.line + 1, mark.column + 1) if mark else Location(file, 1, 1)
+    what = str(exc.problem or exc)
+    context = exc.context
+    if context and what.startswith("but "):  # "expected a single document, but found another"
+        what = f"{context}, {what}"
+    elif context and exc.context_mark is not None and exc.context_mark is not mark:
+        what += f" ({context} that starts at line {exc.context_mark.line + 1})"
+    elif context:
+        what += f" ({context})"
+    if "'\\t'" in what:
+        what += "; indent with spaces, not tabs"
+    return Problem(where, "", f"not valid YAML: {what}")
+
+
+def _offset_location(text: str, offset: int, file: str) -> Location:
+    before = text[:offset]
+    line = before.count("\n") + 1
+    return Location(file, line, offset - (before.rfind("\n") + 1) + 1)
+
+
 def parse_yaml(text: str, file: str) -> tuple[Any, Positions]:
     """Parse ``text``; raise :class:`ConfigError` (with line and column) if it is not YAML."""
     yaml = YAML(typ="rt")
@@ -91,21 +219,73 @@ def parse_yaml(text: str, file: str) -> tuple[Any, Positions]:
     positions = Positions(file)
     try:
         document = yaml.load(text)
+    except DuplicateKeyError as exc:
+        raise ConfigError([_duplicate_key_problem(exc, text, file)]) from None
     except MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        where = Location(file, mark.line + 1, mark.column + 1) if mark else None
-        what = " ".join(p for p in (exc.context, exc.problem) if p) or str(exc)
-        raise ConfigError([Problem(where, "", f"not valid YAML: {what}")]) from None
+        raise ConfigError([_marked_problem(exc, file)]) from None
+    except ReaderError as exc:
+        where = _offset_location(text, exc.position, file)
+        char = exc.character
+        code = ord(char) if isinstance(char, str) else int(char)
+        raise ConfigError(
+            [
+                Problem(
+                    where,
+                    "",
+                    f"not valid YAML: character #x{code:04x} is not allowed in YAML text "
+                    "(is this a binary file?)",
+                )
+            ]
+        ) from None
     except YAMLError as exc:
         raise ConfigError([Problem(Location(file, 1, 1), "", f"not valid YAML: {exc}")]) from None
-    return _plain(document, (), positions), positions
-
-
-def load_yaml(path: str | Path) -> tuple[Any, Positions]:
-    """Read and parse a YAML file; an unreadable file is a :class:`ConfigError` too."""
-    path = Path(path)
+    except RecursionError:
+        raise ConfigError(
+            [Problem(Location(file, 1, 1), "", "not readable: nested too deeply")]
+        ) from None
+    except ValueError as exc:  # e.g. an integer with thousands of digits
+        reason = str(exc).split(";")[0] or type(exc).__name__
+        raise ConfigError(
+            [Problem(Location(file, 1, 1), "", f"a value cannot be read: {reason}")]
+        ) from None
+    problems: list[Problem] = []
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError([Problem(None, "", f"cannot read {path}: {exc}")]) from None
-    return parse_yaml(text, str(path))
+        data = _plain(document, (), positions, problems)
+    except RecursionError:
+        problems.append(Problem(Location(file, 1, 1), "", "not readable: nested too deeply"))
+    if problems:
+        raise ConfigError(problems)
+    return data, positions
+
+
+def load_yaml(path: str | Path, name: str | None = None) -> tuple[Any, Positions]:
+    """Read and parse a YAML file; an unreadable file is a :class:`ConfigError` too.
+
+    ``name`` is how messages name the file (default: ``path`` as given). A file that cannot
+    be opened gives a problem without a location; a file that is not UTF-8 text (a binary
+    file, say) gives one at the first byte that cannot be decoded.
+    """
+    path = Path(path)
+    name = name or str(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise ConfigError([Problem(None, "", f"cannot read {name}: {reason}")]) from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        good = raw[: exc.start].decode("utf-8", errors="replace")
+        where = _offset_location(good, len(good), name)
+        raise ConfigError(
+            [
+                Problem(
+                    where,
+                    "",
+                    f"not UTF-8 text: byte 0x{raw[exc.start]:02x} cannot be decoded (a YAML "
+                    "file must be UTF-8 text; is this a binary file, or saved in another "
+                    "encoding?)",
+                )
+            ]
+        ) from None
+    return parse_yaml(text, name)

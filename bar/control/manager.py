@@ -172,12 +172,16 @@ class ControllerManager:
             update_rate=self.update_rate,
             robot_joints=self.table.joint_names,
         )
-        controller = cls(validated, context)
         try:
+            controller = cls(validated, context)
             command_claim = self.table.command_claim(controller.command_interface_configuration())
             state_claim = self.table.state_claim(controller.state_interface_configuration())
         except ValueError as exc:
             raise ControllerLoadError(f"{name}: {exc}") from None
+        except Exception as exc:  # a plugin's bug is a load error, like a failing on_init
+            raise ControllerLoadError(
+                f"{name}: {type_name} raised {type(exc).__name__} while loading: {exc}"
+            ) from exc
         self._entries[name] = _Entry(
             controller=controller,
             type_name=type_name,
@@ -423,7 +427,11 @@ class ControllerManager:
             self.fallback_events.append(event)
         for event in events:
             for listener in self._fallback_listeners:
-                listener(event)
+                try:
+                    listener(event)
+                except Exception:
+                    # A broken listener must not skip the clamp below it nor the other listeners.
+                    log.exception("fallback listener %r raised", listener)
         return events
 
     def _activate_fallbacks(

@@ -1,6 +1,6 @@
 """The controller plugins: the seed's five mode controllers and the joint-state broadcaster."""
 
-from bar.control import ControllerRegistry
+from bar.control import ControllerInterface, ControllerRegistry
 from bar.controllers.damping import DampingController, DampingParams
 from bar.controllers.joint_state_broadcaster import (
     JointStateBroadcaster,
@@ -12,7 +12,7 @@ from bar.controllers.rl_policy import RLPolicyController, RLPolicyParams
 from bar.controllers.standby import StandbyController, StandbyParams
 from bar.controllers.zero_torque import ZeroTorqueController, ZeroTorqueParams
 
-BUILTIN_CONTROLLERS = {
+BUILTIN_CONTROLLERS: dict[str, type[ControllerInterface]] = {
     "bar/ZeroTorqueController": ZeroTorqueController,
     "bar/DampingController": DampingController,
     "bar/StandbyController": StandbyController,

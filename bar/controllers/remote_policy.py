@@ -114,11 +114,18 @@ class RemotePolicyController(ControllerInterface):
     def _check(self, msg: MITCommand) -> str:
         if not isinstance(msg, MITCommand):
             return f"not an MITCommand but {type(msg).__name__}"
-        if list(msg.joint_names) != self._joint_names:
+        try:
+            names = list(msg.joint_names)
+        except TypeError:
+            return "joint_names is not a list of names"
+        if names != self._joint_names:
             return "joint_names differ from the claimed order"
         n = len(self._joint_names)
         for field in _FIELDS:
-            values = np.asarray(getattr(msg, field), dtype=float)
+            try:
+                values = np.asarray(getattr(msg, field), dtype=float)
+            except (TypeError, ValueError):
+                return f"{field} is not an array of numbers"
             if values.shape != (n,):
                 return f"{field} has shape {values.shape}; joints has {n}"
             if not np.isfinite(values).all():

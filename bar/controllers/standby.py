@@ -31,7 +31,8 @@ from bar.controllers.params import ControllerParams
 from bar.msgs import Header, StandbyState
 from bar.transport import latched
 
-POSE_KEY = re.compile(r"^pose_segment_(\d+)$")
+POSE_KEY = re.compile(r"^pose_segment_(0|[1-9][0-9]*)$")
+"""``pose_segment_<i>`` with i in canonical decimal: ``pose_segment_01`` is an unknown key."""
 
 
 class StandbyParams(ControllerParams):
@@ -62,6 +63,10 @@ class StandbyParams(ControllerParams):
     def _gather_pose_segments(cls, data: Any) -> Any:
         if not isinstance(data, dict):
             return data
+        if "pose_segments" in data:
+            raise ValueError(
+                "pose_segments is not a parameter; write one pose_segment_<i> per segment"
+            )
         data = dict(data)
         poses: dict[int, Any] = {}
         for key in [k for k in data if isinstance(k, str) and POSE_KEY.match(k)]:

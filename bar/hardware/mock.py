@@ -45,7 +45,7 @@ class MockHardware:
     ) -> None:
         n = len(joint_names)
         self.spec = spec
-        self.joint_names = tuple(joint_names)
+        self.joint_names: Sequence[str] = tuple(joint_names)
         self.state = HardwareState.zeros(n)
         self.effort_limit = np.asarray(effort_limit, dtype=float)
         self.q = np.zeros(n) if spec.initial_position is None else np.array(spec.initial_position)

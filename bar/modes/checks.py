@@ -30,6 +30,7 @@ from bar.modes.spec import (
     GUARDS,
     SAFETY_FAULT,
     Chart,
+    StateSpec,
     TransitionSpec,
     parse_guard,
 )
@@ -96,13 +97,13 @@ def _check_structure(chart: Chart) -> list[Problem]:
     spec = chart.spec
     seen: dict[str, tuple[str | int, ...]] = {}
 
-    def walk(states: Mapping[str, object], path: tuple[str | int, ...]) -> None:
+    def walk(states: Mapping[str, StateSpec], path: tuple[str | int, ...]) -> None:
         for sid, st in states.items():
             here = (*path, sid)
             if sid in seen:
                 out.append(chart.problem(here, f"state id {sid!r} is used twice"))
             seen[sid] = here
-            walk(getattr(st, "states"), (*here, "states"))
+            walk(st.states, (*here, "states"))
 
     walk(spec.states, ("statechart", "states"))
     for sid, info in chart.states.items():
@@ -141,7 +142,8 @@ def _check_structure(chart: Chart) -> list[Problem]:
             elif src != ANY and chart.states[src].spec.final:
                 out.append(chart.problem((*path, "source"), f"{src} is final: nothing leaves it"))
         if t.target not in chart.states:
-            out.append(chart.problem((*path, "target"), f"target state {t.target!r} does not exist"))
+            out.append(chart.problem((*path, "target"),
+                                     f"target state {t.target!r} does not exist"))
         if t.guard:
             name, _ = parse_guard(t.guard)
             if name not in GUARDS:
@@ -152,7 +154,7 @@ def _check_structure(chart: Chart) -> list[Problem]:
 
 def _check_controllers(chart: Chart, facts: ControllerFacts) -> list[Problem]:
     out: list[Problem] = []
-    for sid, info in chart.states.items():
+    for info in chart.states.values():
         c = info.spec.controller
         if c is not None and c not in facts.types:
             out.append(chart.problem((*info.path, "controller"),

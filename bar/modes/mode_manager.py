@@ -96,6 +96,16 @@ class ModeManager:
         )
         self._mode_pub = bus.publisher(CONTROL_MODE_TOPIC, reliable(1))
         self._warned_short_joy = False
+        self.halted = ""
+        """Why the mode manager was stopped by its supervisor (empty while it runs)."""
+
+    def halt(self, reason: str) -> None:
+        """Stop taking intents for good (the supervisor found this node broken)."""
+        self.halted = reason
+        with self._pending_lock:
+            pending, self._pending = self._pending, []
+        for intent, future in pending:
+            future.set_result(TriggerResult(False, f"{intent} refused: mode manager stopped"))
 
     # ----------------------------------------------------------------- inputs
     def _on_standby_state(self, msg: StandbyState) -> None:
@@ -129,6 +139,8 @@ class ModeManager:
         """A trigger service call; thread-safe."""
         if intent not in INTENTS:
             return TriggerResult(False, f"unknown intent {intent!r}; known: {list(INTENTS)}")
+        if self.halted:
+            return TriggerResult(False, f"{intent} refused: mode manager stopped ({self.halted})")
         if threading.get_ident() == self._control_thread:
             return self._intent(intent, "trigger")
         future: Future[TriggerResult] = Future()

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 from pathlib import Path
 from typing import Literal
 
@@ -39,7 +39,7 @@ from bar.errors import ConfigError, Problem
 ANY = "any"
 
 
-class Intent(str, Enum):
+class Intent(StrEnum):
     """What an operator can ask for (joy bindings and trigger services)."""
 
     DAMP = "damp"

@@ -114,6 +114,10 @@ class ControlLoop:
         self.mode_manager_failure = f"{type(exc).__name__}: {exc}"
         log.critical("mode manager failed (%s); the loop continues on a soft controller",
                      self.mode_manager_failure, exc_info=exc)
+        try:
+            self.stack.mode_manager.halt(self.mode_manager_failure)
+        except Exception:  # the node is broken; going soft below matters more
+            log.exception("could not halt the mode manager")
         manager = self.stack.manager
         active = [c for c in manager.active_controllers() if manager.holds_commands(c)]
         soft = self.stack.soft_controllers
@@ -140,14 +144,14 @@ class ControlLoop:
 
     def run_for(self, seconds: float) -> None:
         """Tick for ``seconds`` of control time, or until quit."""
-        for _ in range(int(round(seconds * self.stack.update_rate))):
+        for _ in range(round(seconds * self.stack.update_rate)):
             if self.finished:
                 return
             self.tick()
 
     def run_until(self, predicate: Callable[[], bool], timeout: float) -> bool:
         """Tick until ``predicate()`` holds or ``timeout`` seconds pass; return whether it held."""
-        for _ in range(int(round(timeout * self.stack.update_rate))):
+        for _ in range(round(timeout * self.stack.update_rate)):
             if predicate() or self.finished:
                 break
             self.tick()

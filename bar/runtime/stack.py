@@ -88,7 +88,7 @@ def build_stack(
     types = {n: s.type for n, s in cm_spec.controllers.items()}
     soft = soft_states(chart, types)
     mode_manager = ModeManager(
-        loaded.config.mode_manager, chart, manager, bus, clock.now, soft_states=soft
+        loaded.config.mode_manager, chart, manager, bus, clock.now, soft_states=sorted(soft)
     )
     safety = SafetyMonitor(loaded.config.safety, loaded.robot.joint_limits(), bus)
     error_controller = chart.controller_of(chart.spec.error_state)

@@ -76,7 +76,9 @@ class SafetyMonitor:
         else:
             self.injected.pop(kind, None)
 
-    def check(self, time: float, state: HardwareState, commands_finite: bool = True) -> SafetyStatus:
+    def check(
+        self, time: float, state: HardwareState, commands_finite: bool = True
+    ) -> SafetyStatus:
         """The status for this tick (published when it changes)."""
         faults = self._faults(time, state, commands_finite)
         if faults:

@@ -20,7 +20,7 @@ from collections import deque
 from collections.abc import Callable
 from typing import Any, Generic, TypeVar
 
-from bar.transport.qos import QoS, Durability, reliable
+from bar.transport.qos import Durability, QoS, reliable
 
 T = TypeVar("T")
 log = logging.getLogger(__name__)
@@ -140,7 +140,11 @@ class Bus:
         for sub in self._subs.get(topic, ()):
             sub._deliver(message)
         for observer in self._taps:
-            observer(topic, message)
+            try:
+                observer(topic, message)
+            except Exception:
+                # Like a subscriber: a broken recorder or bridge must not reach the publisher.
+                log.exception("tap %r raised on %s; message not recorded", observer, topic)
 
     def _remove(self, sub: Subscription[Any]) -> None:
         with self._lock:

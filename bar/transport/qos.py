@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 
 
-class Durability(str, Enum):
+class Durability(StrEnum):
     """Whether a late subscriber receives messages published before it joined."""
 
     VOLATILE = "volatile"
