@@ -25,6 +25,10 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python bench/tick.py
+	$(BIN)/python bench/modes.py
+
+docs: $(STAMP)
+	$(BIN)/python -m bar.modes.export --update-docs
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache .mypy_cache .hypothesis

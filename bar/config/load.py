@@ -119,9 +119,31 @@ def _merge_ros2_parameters(path: Path, data: dict[str, Any], checker: Checker) -
 def check_file(
     path: str | Path, registry: ControllerRegistry | None = None
 ) -> tuple[LoadedConfig | None, list[Problem]]:
-    """Check a robot file (or a ROS 2 parameter file); return it if valid, and all problems."""
-    registry = registry or default_registry()
+    """Check a robot file (or a ROS 2 parameter file); return it if valid, and all problems.
+
+    Problems come in reading order: those of ``path`` by line and column, then those of the
+    ROS 2 parameter file it names.
+    """
     path = Path(path)
+    loaded, problems = _check_file(path, registry or default_registry())
+    return loaded, in_reading_order(problems, str(path))
+
+
+def in_reading_order(problems: list[Problem], first_file: str) -> list[Problem]:
+    """``problems`` sorted by file (``first_file`` first), line and column; stable otherwise."""
+
+    def key(p: Problem) -> tuple[bool, bool, str, int, int]:
+        loc = p.location
+        if loc is None:
+            return (False, False, "", 0, 0)
+        return (True, loc.file != first_file, loc.file, loc.line, loc.column)
+
+    return sorted(problems, key=key)
+
+
+def _check_file(
+    path: Path, registry: ControllerRegistry
+) -> tuple[LoadedConfig | None, list[Problem]]:
     try:
         data, positions, checker = _read(path)
     except ConfigError as exc:

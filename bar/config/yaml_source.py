@@ -201,6 +201,7 @@ def _marked_problem(exc: MarkedYAMLError, file: str) -> Problem:
         what += f" ({context} that starts at line {exc.context_mark.line + 1})"
     elif context:
         what += f" ({context})"
+    what = what.replace("'<stream end>'", "the end of the file")
     if "'\\t'" in what:
         what += "; indent with spaces, not tabs"
     return Problem(where, "", f"not valid YAML: {what}")

@@ -222,7 +222,7 @@ Relation = dict[tuple[str, str, GuardValues], str]
 
 def explore(chart: Chart) -> Relation:
     """Run the real machine on every reachable (state, event, guards); map to the next state."""
-    cls = build_machine_class(chart)
+    cls = build_machine_class(chart, graph_checks=False)  # reported below, with lines
     ok = SwitchResult(True)
 
     def fresh() -> tuple[StateChart, ChartModel]:

@@ -200,6 +200,7 @@ def to_mermaid(chart: Chart, *, errors: bool = True) -> str:
         "    classDef errorstate stroke:#c62828,stroke-width:3px",
         "    classDef finalstate fill:#e0e0e0",
     ]
+
     def block(parent: str | None, indent: str) -> None:
         initial = _initial_child(chart, parent)
         if initial is not None:
@@ -213,6 +214,8 @@ def to_mermaid(chart: Chart, *, errors: bool = True) -> str:
                 if controller:
                     lines.append(f"{indent}note right of {_mid(sid)} : {_mtext(controller)}")
             else:
+                if _mid(sid) != sid:
+                    lines.append(f"{indent}state {_block_name(sid)}")
                 lines.append(f"{indent}{_mid(sid)} : {_mtext(_controller(chart, sid) or '-')}")
             if sid == chart.spec.error_state:
                 lines.append(f"{indent}{_mid(sid)} : (error state)")

@@ -73,10 +73,19 @@ def machine_definition(chart: Chart) -> dict[str, Any]:
     return states
 
 
-def build_machine_class(chart: Chart) -> type[StateChart]:
-    """A StateChart class for ``chart`` (python-statemachine 3.x)."""
+def build_machine_class(chart: Chart, graph_checks: bool = True) -> type[StateChart]:
+    """A StateChart class for ``chart`` (python-statemachine 3.x).
+
+    ``graph_checks=False`` turns off python-statemachine's own reachability and trap-state
+    checks, for :mod:`bar.modes.checks`, which reports those with the offending state's line.
+    """
+    options = {} if graph_checks else {
+        "validate_disconnected_states": False,
+        "validate_trap_states": False,
+        "validate_final_reachability": False,
+    }
     return create_machine_class_from_definition(  # type: ignore[no-any-return]
-        chart.spec.name, states=copy.deepcopy(machine_definition(chart))
+        chart.spec.name, states=copy.deepcopy(machine_definition(chart)), **options
     )
 
 
@@ -94,8 +103,25 @@ class ChartModel:
         for guard in GUARDS:
             setattr(self, guard, False)
 
-    def request_switch(self, target: Any) -> None:
-        """Validator: ask for the switch; raise :class:`SwitchRefused` if refused."""
+    def guard_holds(self, guard: str) -> bool | None:
+        """Whether ``guard`` (a name or ``not <name>``) holds; None if reading it raised."""
+        name, expected = parse_guard(guard)
+        try:
+            return bool(getattr(self, name, False)) == expected
+        except Exception:
+            return None  # the machine's own cond raises too, and routes it to error_state
+
+    def request_switch(self, target: Any, transition: Any = None) -> None:
+        """Validator: ask for the switch; raise :class:`SwitchRefused` if refused.
+
+        python-statemachine runs validators *before* the transition's cond, so the guard is
+        checked here first: a transition whose guard does not hold must not switch anything.
+        """
+        conds = getattr(transition, "cond", None) or ()
+        for cond in conds:
+            holds = self.guard_holds(str(cond.func))
+            if holds is None or holds != bool(cond.expected_value):
+                return
         controller = self._chart.controller_of(target.id)
         if controller is None:
             return
@@ -176,9 +202,10 @@ class ModeChart:
         for t in candidates:
             if not t.guard:
                 return ""
+            holds = self.model.guard_holds(t.guard)
+            if holds is None or holds:
+                return ""  # None: the guard raised; the machine routes that to error_state
             name, expected = parse_guard(t.guard)
-            if bool(getattr(self.model, name, False)) == expected:
-                return ""
             blocked.append(GUARDS.get(name, name) if expected else f"{name} holds")
         return "; ".join(dict.fromkeys(blocked))
 

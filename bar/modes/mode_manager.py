@@ -96,8 +96,16 @@ class ModeManager:
         )
         self._mode_pub = bus.publisher(CONTROL_MODE_TOPIC, reliable(1))
         self._warned_short_joy = False
+        for intent in INTENTS:
+            bus.advertise(TRIGGER_PREFIX + intent, self._trigger_service(intent))
         self.halted = ""
         """Why the mode manager was stopped by its supervisor (empty while it runs)."""
+
+    def _trigger_service(self, intent: str) -> Callable[[object], TriggerResult]:
+        def serve(_request: object) -> TriggerResult:
+            return self.trigger(intent)
+
+        return serve
 
     def halt(self, reason: str) -> None:
         """Stop taking intents for good (the supervisor found this node broken)."""

@@ -96,6 +96,7 @@ class Bus:
         self._subs: dict[str, list[Subscription[Any]]] = {}
         self._latched: dict[str, deque[Any]] = {}
         self._taps: list[Callable[[str, Any], None]] = []
+        self._services: dict[str, Callable[[Any], Any]] = {}
 
     def publisher(self, topic: str, qos: QoS | None = None) -> Publisher[Any]:
         """A publisher on ``topic``."""
@@ -128,6 +129,27 @@ class Bus:
         with self._lock:
             kept = self._latched.get(topic)
             return kept[-1] if kept else None
+
+    def advertise(self, name: str, handler: Callable[[Any], Any]) -> None:
+        """Offer a service: ``call(name, request)`` runs ``handler(request)`` (any thread)."""
+        with self._lock:
+            if name in self._services:
+                raise ValueError(f"service {name} is already advertised")
+            self._services[name] = handler
+
+    def services(self) -> list[str]:
+        """Names of the advertised services, sorted."""
+        with self._lock:
+            return sorted(self._services)
+
+    def call(self, name: str, request: Any = None) -> Any:
+        """Call a service; raise LookupError naming the known ones if there is none."""
+        with self._lock:
+            handler = self._services.get(name)
+            known = sorted(self._services)
+        if handler is None:
+            raise LookupError(f"no service {name!r}; advertised: {known}")
+        return handler(request)
 
     def _publish(self, topic: str, qos: QoS, message: Any) -> None:
         if qos.durability is Durability.TRANSIENT_LOCAL:
