@@ -8,7 +8,7 @@ controller's own model there too.
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Any
 
 from pydantic import (
     BaseModel,
@@ -22,7 +22,7 @@ from pydantic import (
 from bar.config.mode_manager import ModeManagerParams
 from bar.control import JointLimits
 from bar.controllers.params import DEFER_CHECKS
-from bar.hardware import MockHardwareSpec
+from bar.hardware import HardwareSpec, MockHardwareSpec
 from bar.safety.spec import SafetySpec
 
 
@@ -96,8 +96,6 @@ class RobotSpec(Spec):
             for j in self.joints
         ]
 
-
-HardwareSpec = Annotated[MockHardwareSpec, Field(discriminator="type")]
 
 
 class ControllerSpec(Spec):

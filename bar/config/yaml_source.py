@@ -125,6 +125,11 @@ def _plain(node: Any, path: KeyPath, positions: Positions, problems: list[Proble
                     Problem(where, format_path(path), "a key must be a name, not a list or mapping")
                 )
                 continue
+            if name in out:  # ``1:`` and ``"1":`` name the same key
+                problems.append(
+                    Problem(where, format_path((*path, name)), f"duplicate key {name!r}")
+                )
+                continue
             positions.set((*path, name), where)
             out[name] = _plain(value, (*path, name), positions, problems)
         return out

@@ -1,11 +1,19 @@
 """Hardware backends behind one protocol: ``mock`` here; MuJoCo and MIT-mode CAN to come."""
 
+from typing import Annotated
+
+from pydantic import Field
+
 from bar.hardware.base import Hardware, HardwareState, SimulatedHardware
 from bar.hardware.mit_law import mit_torque
 from bar.hardware.mock import MockHardware, MockHardwareSpec
 
+# One entry per backend; each spec's ``create(joints, base_dir)`` builds its backend.
+HardwareSpec = Annotated[MockHardwareSpec, Field(discriminator="type")]
+
 __all__ = [
     "Hardware",
+    "HardwareSpec",
     "HardwareState",
     "MockHardware",
     "MockHardwareSpec",

@@ -10,12 +10,14 @@ can be injected by setting the public attributes (``motor_fault``, ``silent``,
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
 
+from bar.control.limits import JointLimits
 from bar.hardware.base import HardwareState
 from bar.hardware.mit_law import mit_torque
 
@@ -35,6 +37,10 @@ class MockHardwareSpec(BaseModel):
     initial_position: list[float] | None = Field(
         default=None, description="Joint positions at start (rad); default all zeros."
     )
+
+    def create(self, joints: Sequence[JointLimits], base_dir: Path) -> MockHardware:
+        """The backend for a robot with ``joints`` (``base_dir``: the robot file's folder)."""
+        return MockHardware(self, [j.name for j in joints], [j.effort_max for j in joints])
 
 
 class MockHardware:

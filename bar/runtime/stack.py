@@ -13,7 +13,7 @@ from bar.config import LoadedConfig
 from bar.control import ControllerManager, ControllerRegistry, ReturnType, Strictness
 from bar.controllers import default_registry
 from bar.errors import BarError
-from bar.hardware import Hardware, MockHardware, MockHardwareSpec
+from bar.hardware import Hardware
 from bar.modes.checks import soft_states
 from bar.modes.mode_manager import ModeManager
 from bar.modes.spec import Chart, load_chart
@@ -50,11 +50,7 @@ class Stack:
 
 def make_hardware(loaded: LoadedConfig) -> Hardware:
     """The backend the ``hardware:`` section names."""
-    spec = loaded.config.hardware
-    robot = loaded.robot
-    if isinstance(spec, MockHardwareSpec):
-        return MockHardware(spec, robot.joint_names, [j.effort_limit for j in robot.joints])
-    raise StackError(f"hardware type {spec.type!r} is not supported by this build")
+    return loaded.config.hardware.create(loaded.robot.joint_limits(), loaded.path.parent)
 
 
 def build_stack(
