@@ -6,7 +6,7 @@ dotted ROS form (``joy.damp_button: 2``) is accepted as well as the nested one.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -33,6 +33,9 @@ class JoyBindings(BaseModel):
     )
     lost_timeout_s: float = Field(
         default=0.5, gt=0, description="bar: no /joy for this long means the pad is lost."
+    )
+    on_lost: Literal["damp", "none"] = Field(
+        default="damp", description="bar: what a lost pad means (after one was seen)."
     )
 
     def singles(self) -> dict[str, int]:

@@ -96,6 +96,9 @@ class ModeManager:
         )
         self._mode_pub = bus.publisher(CONTROL_MODE_TOPIC, reliable(1))
         self._warned_short_joy = False
+        self._last_joy: float | None = None
+        self.joy_lost = False
+        """Whether a pad that was publishing has gone quiet for ``joy.lost_timeout_s``."""
         for intent in INTENTS:
             bus.advertise(TRIGGER_PREFIX + intent, self._trigger_service(intent))
         self.halted = ""
@@ -165,7 +168,8 @@ class ModeManager:
             return
         self._next_tick = time + self._period
         for msg in self._joy_sub.take():
-            self._on_joy(msg)
+            self._on_joy(msg, time)
+        self._check_joy_lost(time)
         if self._pending:
             with self._pending_lock:
                 pending, self._pending = self._pending, []
@@ -173,7 +177,22 @@ class ModeManager:
                 future.set_result(self._intent(intent, "trigger"))
         self._publish_mode(time)
 
-    def _on_joy(self, msg: Joy) -> None:
+    def _check_joy_lost(self, time: float) -> None:
+        bindings = self.params.joy
+        if self._last_joy is None or self.joy_lost:
+            return
+        if time - self._last_joy > bindings.lost_timeout_s:
+            self.joy_lost = True
+            self.joy.reset()
+            log.warning("gamepad lost: no /joy for %.2f s", time - self._last_joy)
+            if bindings.on_lost == "damp":
+                self._intent("damp", "gamepad lost")
+
+    def _on_joy(self, msg: Joy, time: float) -> None:
+        self._last_joy = time
+        if self.joy_lost:
+            log.warning("gamepad back")
+            self.joy_lost = False
         if len(msg.buttons) <= self.joy.highest_button and not self._warned_short_joy:
             log.warning("/joy has %d buttons; bindings use index %d", len(msg.buttons),
                         self.joy.highest_button)

@@ -1,0 +1,143 @@
+"""Scripted sessions: ``"1.0:damp,2.0:load,3.0:fault:tilt"`` → events at control times.
+
+An entry is ``TIME:ACTION``, TIME in seconds of control time (simulated in ``bar sim``,
+since start in ``bar run``). Actions:
+
+* an intent — ``damp``, ``load``, ``start_remote``, ``start_locomotion``, ``quit`` — sent
+  through the trigger service, as ``bar mode INTENT`` would;
+* ``joy:B[+B...]`` — press those gamepad buttons (indices) for 0.1 s, e.g. ``joy:4+0``;
+* ``fault:KIND`` — inject a safety fault (``tilt``, ``position_limit``, ``motor_fault``, or
+  any word) until ``clear[:KIND]``.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+from bar.errors import BarError
+from bar.modes.spec import Intent
+from bar.msgs import Header, Joy
+from bar.runtime.stack import Stack
+
+log = logging.getLogger(__name__)
+INTENTS = tuple(i.value for i in Intent)
+JOY_PRESS_S = 0.1
+JOY_BUTTONS = 11
+
+
+class ScriptError(BarError):
+    """A session script that cannot be read."""
+
+
+@dataclass(frozen=True, slots=True)
+class ScriptEvent:
+    """One scripted action at ``t`` seconds."""
+
+    t: float
+    action: str
+    """``intent``, ``joy``, ``fault`` or ``clear``."""
+    arg: str = ""
+    buttons: tuple[int, ...] = ()
+
+    def __str__(self) -> str:
+        if self.action == "intent":
+            return f"{self.t:g}:{self.arg}"
+        if self.action == "joy":
+            return f"{self.t:g}:joy:{'+'.join(map(str, self.buttons))}"
+        return f"{self.t:g}:{self.action}" + (f":{self.arg}" if self.arg else "")
+
+
+def parse_script(text: str) -> list[ScriptEvent]:
+    """Parse a script; raise :class:`ScriptError` naming the bad entry."""
+    events: list[ScriptEvent] = []
+    for raw in (e.strip() for e in text.split(",")):
+        if not raw:
+            continue
+        time_text, sep, rest = raw.partition(":")
+        try:
+            t = float(time_text)
+        except ValueError:
+            raise ScriptError(
+                f"script entry {raw!r}: {time_text!r} is not a time in seconds"
+            ) from None
+        if not sep or not rest or t < 0 or t != t:
+            raise ScriptError(f"script entry {raw!r}: expected TIME:ACTION with TIME >= 0")
+        kind, _, arg = rest.partition(":")
+        if kind in INTENTS and not arg:
+            events.append(ScriptEvent(t, "intent", kind))
+        elif kind == "joy":
+            try:
+                buttons = tuple(int(b) for b in arg.split("+"))
+            except ValueError:
+                raise ScriptError(
+                    f"script entry {raw!r}: joy needs button indices like joy:4+0"
+                ) from None
+            if not buttons or any(b < 0 or b >= JOY_BUTTONS for b in buttons):
+                raise ScriptError(f"script entry {raw!r}: buttons must be in 0..{JOY_BUTTONS - 1}")
+            events.append(ScriptEvent(t, "joy", buttons=buttons))
+        elif kind == "fault" and arg:
+            events.append(ScriptEvent(t, "fault", arg))
+        elif kind == "clear":
+            events.append(ScriptEvent(t, "clear", arg))
+        else:
+            raise ScriptError(
+                f"script entry {raw!r}: unknown action {rest!r}; use an intent "
+                f"({', '.join(INTENTS)}), joy:B+B, fault:KIND or clear[:KIND]"
+            )
+    return sorted(events, key=lambda e: e.t)
+
+
+@dataclass
+class ScriptResult:
+    """What one scripted event did."""
+
+    event: ScriptEvent
+    t: float
+    message: str
+
+
+@dataclass
+class ScriptRunner:
+    """A loop hook that performs each event when its time comes."""
+
+    events: list[ScriptEvent]
+    stack: Stack
+    results: list[ScriptResult] = field(default_factory=list)
+    _next: int = 0
+    _release_at: float | None = None
+
+    def __post_init__(self) -> None:
+        bus = self.stack.bus
+        self._joy = bus.publisher("/joy")
+
+    @property
+    def done(self) -> bool:
+        """Whether every event was performed."""
+        return self._next >= len(self.events) and self._release_at is None
+
+    def __call__(self, t: float) -> None:
+        """Perform the events due at ``t`` (register with ``ControlLoop.before_update``)."""
+        if self._release_at is not None and t >= self._release_at:
+            self._joy.publish(Joy(Header(t), [0.0] * 8, [0] * JOY_BUTTONS))
+            self._release_at = None
+        while self._next < len(self.events) and self.events[self._next].t <= t + 1e-9:
+            event = self.events[self._next]
+            self._next += 1
+            self.results.append(ScriptResult(event, t, self._perform(event, t)))
+
+    def _perform(self, event: ScriptEvent, t: float) -> str:
+        stack = self.stack
+        if event.action == "intent":
+            result = stack.bus.call(f"/bar/mode/{event.arg}")
+            return str(result.message)
+        if event.action == "joy":
+            held = [1 if i in event.buttons else 0 for i in range(JOY_BUTTONS)]
+            self._joy.publish(Joy(Header(t), [0.0] * 8, held))
+            self._release_at = t + JOY_PRESS_S
+            return f"pressed {'+'.join(map(str, event.buttons))}"
+        if event.action == "fault":
+            stack.safety.inject(event.arg)
+            return f"fault {event.arg} injected"
+        stack.safety.clear_injected(event.arg or None)
+        return f"cleared {event.arg or 'all injected faults'}"
