@@ -1,0 +1,181 @@
+"""A file that is not good YAML gives one located problem, never an exception."""
+
+from __future__ import annotations
+
+from bar.config import check_file, parse_yaml
+from bar.errors import ConfigError
+
+from .helpers import SMALL_ROBOT, edit, line_of, only_problem, problems_in
+
+
+def test_syntax_error_names_file_line_and_column(write, bar_lite_text):
+    text = edit(bar_lite_text, "  update_rate: 500", "  update_rate: [500")
+    path = write(text)
+    problem = only_problem(path)
+    # the unclosed '[' is found when the next key's ':' turns up
+    assert problem.location.file == str(path)
+    assert problem.location.line == line_of(text, "update_rate: [500") + 1
+    assert problem.location.column == len("  controllers:")
+    assert problem.message.startswith("not valid YAML: expected ',' or ']'")
+    assert f"starts at line {line_of(text, 'update_rate: [500')}" in problem.message
+    assert str(problem).startswith(f"{path}:{problem.location.line}:{problem.location.column}: ")
+
+
+def test_mapping_value_in_the_wrong_place_is_a_syntax_error_at_its_line(write):
+    path = write(SMALL_ROBOT.replace("  name: tiny\n", "  name: tiny: robot\n"))
+    problem = only_problem(path)
+    assert (problem.location.line, problem.location.column) == (2, 13)
+    assert "mapping values are not allowed here" in problem.message
+
+
+def test_duplicate_key_points_at_the_second_one_and_names_the_key_path(write, bar_lite_text):
+    text = edit(bar_lite_text, "  update_rate: 500\n", "  update_rate: 500\n  update_rate: 400\n")
+    problem = only_problem(write(text))
+    assert problem.location.line == line_of(text, "update_rate: 400")
+    assert problem.location.column == 3
+    assert problem.path == "controller_manager.update_rate"
+    assert problem.message == "duplicate key 'update_rate': given again as 400, already set to 500"
+
+
+def test_duplicate_key_inside_a_flow_mapping_names_its_path(write):
+    text = SMALL_ROBOT.replace("velocity_limit: 10, effort_limit: 20}\n    - {name: knee",
+                               "velocity_limit: 10, velocity_limit: 5, effort_limit: 20}\n"
+                               "    - {name: knee")
+    problem = only_problem(write(text))
+    assert problem.location.line == 5
+    assert problem.path == "robot.joints[0].velocity_limit"
+    assert "duplicate key 'velocity_limit'" in problem.message
+
+
+def test_tab_indentation_says_to_indent_with_spaces(write):
+    problem = only_problem(write(SMALL_ROBOT.replace("  name: tiny", "\tname: tiny")))
+    assert problem.location.line == 2
+    assert problem.message.endswith("indent with spaces, not tabs")
+
+
+def test_second_document_is_refused(write):
+    problem = only_problem(write(SMALL_ROBOT + "---\nrobot: {}\n"))
+    assert problem.location.line == 13
+    assert "expected a single document" in problem.message
+
+
+def test_empty_file_says_it_is_empty_and_what_a_robot_file_holds(write):
+    problem = only_problem(write(""))
+    assert (problem.location.line, problem.location.column) == (1, 1)
+    assert problem.message.startswith("the file is empty; a robot file is a mapping with robot:")
+
+
+def test_comment_only_file_counts_as_empty(write):
+    assert only_problem(write("# nothing here\n")).message.startswith("the file is empty")
+
+
+def test_yaml_list_instead_of_mapping_is_refused(write):
+    problem = only_problem(write("- robot\n- controller_manager\n"))
+    assert problem.message.startswith("the file holds a list; a robot file is a mapping")
+
+
+def test_single_scalar_is_refused(write):
+    assert only_problem(write("bar_lite\n")).message.startswith(
+        "the file holds a single value ('bar_lite')"
+    )
+
+
+def test_binary_file_is_reported_at_the_first_byte_that_is_not_utf8(tmp_path):
+    path = tmp_path / "robot.yaml"
+    path.write_bytes(b"robot:\n  name: \x89PNG\r\n\x1a\n\x00\x00")
+    problem = only_problem(path)
+    assert (problem.location.line, problem.location.column) == (2, 9)
+    assert problem.message.startswith("not UTF-8 text: byte 0x89 cannot be decoded")
+
+
+def test_nul_byte_in_utf8_text_is_located(write):
+    problem = only_problem(write("robot:\n  name: a\x00b\n"))
+    assert (problem.location.line, problem.location.column) == (2, 10)
+    assert "character #x0000 is not allowed" in problem.message
+
+
+def test_file_that_cannot_be_opened_is_a_problem_without_a_location(tmp_path):
+    _, problems = check_file(tmp_path / "missing.yaml")
+    assert [(p.location, p.message) for p in problems] == [
+        (None, f"cannot read {tmp_path / 'missing.yaml'}: No such file or directory")
+    ]
+
+
+def test_directory_is_a_problem_not_an_exception(tmp_path):
+    _, problems = check_file(tmp_path)
+    assert len(problems) == 1
+    assert problems[0].message == f"cannot read {tmp_path}: Is a directory"
+
+
+def test_integer_with_thousands_of_digits_is_a_problem_not_an_exception(write):
+    problem = only_problem(write(SMALL_ROBOT.replace("velocity_limit: 10,", "velocity_limit: "
+                                                     + "9" * 5000 + ",", 1)))
+    assert problem.message.startswith("a value cannot be read")
+
+
+def test_absurdly_deep_nesting_is_a_problem_not_an_exception(write):
+    problem = only_problem(write("robot: " + "[" * 3000 + "]" * 3000 + "\n"))
+    assert problem.message == "not readable: nested too deeply"
+
+
+def test_numeric_key_is_read_as_the_name_it_stands_for(write):
+    problem = only_problem(write(SMALL_ROBOT + "2: two\n"))
+    assert (problem.location.line, problem.path) == (13, "2")
+    assert problem.message.startswith("unknown key '2'")
+
+
+def test_list_used_as_a_key_is_refused_at_its_line(write):
+    problem = only_problem(write(SMALL_ROBOT + "? [a, b]\n: 1\n"))
+    assert problem.location.line == 13
+    assert problem.message == "a key must be a name, not a list or mapping"
+
+
+def test_anchors_aliases_and_merge_keys_are_read(write):
+    text = SMALL_ROBOT.replace("        joints: [hip, knee]\n", "        joints: &j [hip, knee]\n")
+    text += (
+        "    damping_controller:\n"
+        "      type: bar/DampingController\n"
+        "      params: &damping\n"
+        "        joints: *j\n"
+        "        damping: [1.0, 1.0]\n"
+        "    soft_controller:\n"
+        "      type: bar/DampingController\n"
+        "      params:\n"
+        "        <<: *damping\n"
+        "        damping_scalar: 2.0\n"
+    )
+    assert problems_in(write(text)) == []
+
+
+def test_error_in_a_merged_key_points_at_where_it_is_written(write):
+    text = SMALL_ROBOT + (
+        "    damping_controller:\n"
+        "      type: bar/DampingController\n"
+        "      params: &damping\n"
+        "        joints: [hip, knee]\n"
+        "        damping: [1.0, fast]\n"
+        "    soft_controller:\n"
+        "      type: bar/DampingController\n"
+        "      params:\n"
+        "        <<: *damping\n"
+        "        damping_scalar: 2.0\n"
+    )
+    problems = problems_in(write(text))
+    assert [(p.location.line, p.path) for p in problems] == [
+        (17, "controller_manager.controllers.damping_controller.params.damping[1]"),
+        (17, "controller_manager.controllers.soft_controller.params.damping[1]"),
+    ]
+
+
+def test_parse_yaml_raises_config_error_with_every_located_problem():
+    try:
+        parse_yaml("a: [1\n", "inline.yaml")
+    except ConfigError as exc:
+        assert [str(p.location) for p in exc.problems] == ["inline.yaml:2:1"]
+    else:
+        raise AssertionError("parse_yaml accepted broken YAML")
+
+
+def test_number_key_and_text_key_for_the_same_name_are_a_duplicate(write):
+    problem = only_problem(write(SMALL_ROBOT + "7: a\n'7': b\n"))
+    assert (problem.location.line, problem.path, problem.message) == (14, "7", "duplicate key '7'")
