@@ -14,7 +14,8 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	$(BIN)/bar validate configs/bar_lite.yaml
-	$(BIN)/bar demo configs/bar_lite.yaml
+	$(BIN)/bar sim configs/bar_lite.yaml --record out/bar_lite.mcap --plot out/bar_lite.png \
+		--summary out/bar_lite.json
 
 test: $(STAMP) lint
 	$(BIN)/python -m pytest -q

@@ -83,6 +83,13 @@ def validate_path(path: str | Path) -> Report:
         checker.add(("mode_manager", "tick_rate_hz"),
                     f"tick_rate_hz {mm.tick_rate_hz} is above the control rate "
                     f"{loaded.config.controller_manager.update_rate}")
+    hardware_problems = getattr(loaded.config.hardware, "problems", None)
+    if hardware_problems is not None:
+        for key, message in hardware_problems(
+            loaded.robot.joint_limits(), loaded.path.parent,
+            loaded.config.controller_manager.update_rate,
+        ):
+            checker.add(("hardware", key), message)
     report.problems += checker.problems
     cpath = chart_path(loaded)
     try:

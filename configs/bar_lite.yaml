@@ -31,7 +31,9 @@ robot:
     - {name: right_wrist_roll,     position_limits: [-1.9, 1.9],   velocity_limit: 37, effort_limit: 25}
 
 hardware:
-  type: mock          # in-memory joints; MuJoCo and CAN motors come as other types
+  type: mujoco
+  model: models/bar_lite.xml   # relative to this file
+  base: fixed                  # on its stand; `floating` adds a free joint to the pelvis
 
 controller_manager:
   update_rate: 500
@@ -62,8 +64,8 @@ controller_manager:
       fallback_controllers: [damping_controller]
       params:
         joints: *joints
-        target_stiffness: [100, 100, 80, 120, 40, 40,  100, 100, 80, 120, 40, 40,  100,  40, 40, 30, 30, 15,  40, 40, 30, 30, 15]
-        target_damping:   [4, 4, 3, 5, 2, 2,           4, 4, 3, 5, 2, 2,           4,    1.5, 1.5, 1, 1, 0.5,  1.5, 1.5, 1, 1, 0.5]
+        target_stiffness: [100, 100, 80, 120, 40, 40,  100, 100, 80, 120, 40, 40,  100,  80, 60, 40, 50, 15,  80, 60, 40, 50, 15]
+        target_damping:   [4, 4, 3, 5, 2, 2,           4, 4, 3, 5, 2, 2,           4,    2, 2, 1.5, 1.5, 0.5,  2, 2, 1.5, 1.5, 0.5]
         segment_durations: [2.0, 2.0]
         # The zero pose: where the robot starts on its stand.
         pose_segment_0: [0, 0, 0, 0, 0, 0,  0, 0, 0, 0, 0, 0,  0,  0, 0, 0, 0, 0,  0, 0, 0, 0, 0]
@@ -78,8 +80,8 @@ controller_manager:
         joints: *joints
         default_joint_position: [0, 0, 0, 0, 0, 0,  0, 0, 0, 0, 0, 0,  0,  -0.6, 0.25, 0, 1.2, 0.2,  -0.6, -0.25, 0, 1.2, -0.2]
         action_scale: [0.25, 0.25, 0.25, 0.25, 0.25, 0.25,  0.25, 0.25, 0.25, 0.25, 0.25, 0.25,  0.25,  0.25, 0.25, 0.25, 0.25, 0.25,  0.25, 0.25, 0.25, 0.25, 0.25]
-        stiffness: [100, 100, 80, 120, 40, 40,  100, 100, 80, 120, 40, 40,  100,  40, 40, 30, 30, 15,  40, 40, 30, 30, 15]
-        damping:   [4, 4, 3, 5, 2, 2,           4, 4, 3, 5, 2, 2,           4,    1.5, 1.5, 1, 1, 0.5,  1.5, 1.5, 1, 1, 0.5]
+        stiffness: [100, 100, 80, 120, 40, 40,  100, 100, 80, 120, 40, 40,  100,  80, 60, 40, 50, 15,  80, 60, 40, 50, 15]
+        damping:   [4, 4, 3, 5, 2, 2,           4, 4, 3, 5, 2, 2,           4,    2, 2, 1.5, 1.5, 0.5,  2, 2, 1.5, 1.5, 0.5]
         observation_dim: 0   # 0 → ConstantHoldPolicy: hold default_joint_position
         action_dim: 0
 

@@ -1,4 +1,4 @@
-"""Hardware backends behind one protocol: ``mock`` here; MuJoCo and MIT-mode CAN to come."""
+"""Hardware backends behind one protocol: ``mock``, ``mujoco``."""
 
 from typing import Annotated
 
@@ -7,9 +7,10 @@ from pydantic import Field
 from bar.hardware.base import Hardware, HardwareState, SimulatedHardware
 from bar.hardware.mit_law import mit_torque
 from bar.hardware.mock import MockHardware, MockHardwareSpec
+from bar.hardware.mujoco import MujocoHardware, MujocoHardwareSpec
 
 # One entry per backend; each spec's ``create(joints, base_dir)`` builds its backend.
-HardwareSpec = Annotated[MockHardwareSpec, Field(discriminator="type")]
+HardwareSpec = Annotated[MockHardwareSpec | MujocoHardwareSpec, Field(discriminator="type")]
 
 __all__ = [
     "Hardware",
@@ -17,6 +18,8 @@ __all__ = [
     "HardwareState",
     "MockHardware",
     "MockHardwareSpec",
+    "MujocoHardware",
+    "MujocoHardwareSpec",
     "SimulatedHardware",
     "mit_torque",
 ]

@@ -156,6 +156,11 @@ class ModeManager:
             return self._intent(intent, "trigger")
         future: Future[TriggerResult] = Future()
         with self._pending_lock:
+            # Checked again under the lock: a halt() between the check above and this append
+            # would otherwise leave the request unanswered until the timeout.
+            if self.halted:
+                return TriggerResult(
+                    False, f"{intent} refused: mode manager stopped ({self.halted})")
             self._pending.append((intent, future))
         try:
             return future.result(timeout=TRIGGER_TIMEOUT_S)

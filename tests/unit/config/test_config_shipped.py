@@ -110,8 +110,8 @@ def test_piano_ready_pose_is_mirror_symmetric(bar_lite):
 def test_standby_target_gains_are_per_joint(bar_lite):
     standby = bar_lite.params["standby_controller"]
     assert standby.target_stiffness == [100, 100, 80, 120, 40, 40] * 2 + [100] + [
-        40, 40, 30, 30, 15] * 2
-    assert standby.target_damping == [4, 4, 3, 5, 2, 2] * 2 + [4] + [1.5, 1.5, 1, 1, 0.5] * 2
+        80, 60, 40, 50, 15] * 2
+    assert standby.target_damping == [4, 4, 3, 5, 2, 2] * 2 + [4] + [2, 2, 1.5, 1.5, 0.5] * 2
 
 
 def test_rl_policy_holds_the_piano_ready_pose_with_constant_hold(bar_lite):

@@ -1,0 +1,170 @@
+"""``bar sim [CONFIG]``: the whole stack on a simulated robot, headless, faster than real time.
+
+The default script is the operator's usual session (see
+:data:`bar.runtime.session.DEFAULT_SCRIPT`). The run prints a progress bar, then a table:
+each transition with its time and cause, time in each mode, the standby pose error at
+finish, safety events, control overruns, the real-time factor.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from bar.cli.validate import DEFAULT_CONFIG
+from bar.errors import BarError, ConfigError
+from bar.hardware import MujocoHardware
+from bar.record import McapRecorder, plot_recording
+from bar.runtime import ControlLoop, build_stack
+from bar.runtime.script import parse_script
+from bar.runtime.session import DEFAULT_SCRIPT, SessionSummary, run_session
+from bar.validation import validate_path
+
+
+class ViewerUnavailable(BarError):
+    """``--viewer`` where MuJoCo's viewer cannot open a window."""
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Register the subcommand."""
+    p = sub.add_parser("sim", help="run the whole stack on the simulated robot")
+    p.add_argument("config", nargs="?", default=DEFAULT_CONFIG)
+    p.add_argument("--duration", type=float, metavar="S",
+                   help="sim seconds to run (default: until the script is done and quit)")
+    p.add_argument("--script", default=DEFAULT_SCRIPT,
+                   help=f'timed actions, e.g. "1.0:damp,2.0:load,3.0:fault:tilt" '
+                        f'(default "{DEFAULT_SCRIPT}")')
+    p.add_argument("--realtime", action="store_true", help="pace the run to the wall clock")
+    p.add_argument("--viewer", action="store_true", help="show MuJoCo's viewer")
+    p.add_argument("--record", metavar="FILE.mcap", help="record topics to MCAP")
+    p.add_argument("--plot", metavar="FILE.png", help="plot joints and modes at the end")
+    p.add_argument("--summary", metavar="FILE.json", help="write the summary as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(run=run)
+
+
+def _progress(enabled: bool) -> Any:
+    tty = sys.stderr.isatty()
+    last = [-1]
+
+    def show(t: float, end: float, state: str) -> None:
+        frac = min(1.0, t / end) if end > 0 else 1.0
+        step = int(frac * 20)
+        if not tty and step == last[0]:
+            return
+        last[0] = step
+        bar = "#" * step + "." * (20 - step)
+        line = f"[{bar}] {t:6.2f}/{end:.2f} s  {state:<12}"
+        sys.stderr.write(("\r" + line) if tty else (line + "\n"))
+        sys.stderr.flush()
+
+    return show if enabled else None
+
+
+def _open_viewer(hardware: Any) -> Any:
+    if not isinstance(hardware, MujocoHardware):
+        raise ViewerUnavailable("--viewer needs MuJoCo hardware (hardware.type: mujoco)")
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise ViewerUnavailable(
+            "--viewer needs a display, and none was found (DISPLAY is not set); run headless "
+            "without --viewer, or use --record FILE.mcap / --plot FILE.png to see the run"
+        )
+    try:
+        import mujoco.viewer
+
+        viewer = mujoco.viewer.launch_passive(hardware.model, hardware.data)
+    except Exception as exc:
+        raise ViewerUnavailable(f"MuJoCo's viewer could not open a window: {exc}") from None
+    hardware.viewer = viewer
+    return viewer
+
+
+def format_summary(summary: SessionSummary) -> str:
+    """The end-of-run table."""
+    lines = ["", "transitions:"]
+    lines.append(f"  {'t (s)':>8}  {'from':<12} {'to':<12} {'event':<18} cause")
+    for tr in summary.transitions:
+        lines.append(f"  {tr['t']:8.3f}  {tr['from']:<12} {tr['to']:<12} {tr['event']:<18} "
+                     f"{tr['cause']}")
+    refused = [s for s in summary.script if "refused" in s["result"]]
+    for s in refused:
+        lines.append(f"  {s['t']:8.3f}  {s['result']}")
+    lines.append("time in each mode:")
+    for mode, secs in summary.time_in_mode_s.items():
+        lines.append(f"  {mode:<14} {secs:8.3f} s")
+    err = summary.standby_pose_error_rad
+    pose = f"{err:.4f} rad (max over joints)" if err is not None else "standby did not finish"
+    lines.append(f"standby pose error at finish: {pose}")
+    lines.append(f"safety events: {len(summary.safety_events)}")
+    for ev in summary.safety_events:
+        lines.append(f"  {ev['t']:8.3f}  {ev['message']}")
+    if summary.fallbacks:
+        lines.append(f"controller fallbacks: {len(summary.fallbacks)}")
+        for fb in summary.fallbacks:
+            lines.append(f"  {fb['t']:8.3f}  {fb['failed']} → {fb['activated']}: {fb['reason']}")
+    lines.append(f"control overruns: {summary.control_overruns}")
+    lines.append(f"final state: {summary.final_state}")
+    lines.append(f"sim time {summary.sim_time_s:.3f} s, wall time {summary.wall_time_s:.3f} s, "
+                 f"real-time factor {summary.real_time_factor:.1f}× at {summary.update_rate:g} Hz")
+    if summary.interrupted:
+        lines.append("interrupted (Ctrl-C): the run ended early")
+    if summary.mode_manager_failure:
+        lines.append(f"mode manager failed: {summary.mode_manager_failure}")
+    if summary.error:
+        lines.append(f"error: {summary.error}")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Validate, build, run the script, report."""
+    script = parse_script(args.script)
+    report = validate_path(args.config)
+    if report.loaded is None or report.chart is None:
+        raise ConfigError(report.problems)
+    stack = build_stack(report.loaded, chart=report.chart)
+    if not hasattr(stack.hardware, "step"):
+        raise BarError(f"bar sim needs simulated hardware; {args.config} has "
+                       f"hardware.type {report.loaded.config.hardware.type!r} (use bar run)")
+    loop = ControlLoop(stack)
+    if args.viewer:
+        viewer = _open_viewer(stack.hardware)
+        loop.after_write.append(lambda t: viewer.sync() if viewer.is_running() else None)
+    temp_dir = None
+    record_path = args.record
+    if args.plot and not record_path:
+        temp_dir = tempfile.TemporaryDirectory(prefix="bar-sim-")
+        record_path = str(Path(temp_dir.name) / "run.mcap")
+    recorder = McapRecorder(record_path, loop) if record_path else None
+    hardware = stack.hardware
+
+    def diverged() -> str:
+        return str(getattr(hardware, "diverged", ""))
+
+    try:
+        summary = run_session(loop, script, args.duration, args.realtime,
+                              _progress(not args.quiet), stop_check=diverged)
+    finally:
+        if recorder is not None:
+            recorder.close()
+        loop.stop()
+    if not args.quiet:
+        sys.stderr.write("\n")
+    print(format_summary(summary))
+    if args.record:
+        print(f"recording: {args.record} ({recorder.messages if recorder else 0} messages)")
+    if args.summary:
+        Path(args.summary).write_text(json.dumps(summary.as_dict(), indent=2) + "\n")
+        print(f"summary: {args.summary}")
+    if args.plot and record_path:
+        plot_recording(record_path, args.plot)
+        print(f"plot: {args.plot}")
+    if temp_dir is not None:
+        temp_dir.cleanup()
+    if summary.interrupted:
+        return 130
+    return 1 if summary.error else 0

@@ -1,0 +1,213 @@
+"""``mujoco`` hardware: the robot simulated in MuJoCo, in lockstep with the control loop.
+
+Each control tick, ``write`` loads the MIT command into the model's bar actuators (see
+:mod:`bar.hardware.mujoco_model`) and ``step`` advances a whole number of physics steps
+in one ``mj_step`` call, so MuJoCo applies the MIT law at every physics step with that
+step's q and dq, clamped to the effort limits. ``read`` returns joint positions,
+velocities, the applied torques and the IMU (orientation, gyro, accelerometer sensors on
+the IMU site; the base body's pose when the model has none).
+
+A simulation that goes unstable (a non-finite state, or MuJoCo's bad-acceleration reset)
+is never hidden: from then on ``read`` reports NaN, which the safety monitor turns into a
+fault, and ``diverged`` says what happened and when.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Literal
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+from pydantic import BaseModel, ConfigDict, Field
+
+from bar.control.interfaces import DAMPING, EFFORT, POSITION, STIFFNESS, VELOCITY
+from bar.control.limits import JointLimits
+from bar.errors import HardwareError
+from bar.hardware.base import HardwareState
+from bar.hardware.mujoco_model import ModelError, load_model
+
+BAD_QACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
+
+
+class MujocoHardwareSpec(BaseModel):
+    """The ``hardware:`` section for ``type: mujoco``."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    type: Literal["mujoco"] = "mujoco"
+    model: str = Field(description="MJCF file, relative to the robot file.")
+    base: Literal["fixed", "floating"] = Field(
+        default="fixed", description="fixed: on its stand; floating: a free joint on the base."
+    )
+    base_body: str | None = Field(
+        default=None, description="The base body; default: the first body with joints."
+    )
+    timestep: float | None = Field(
+        default=None, gt=0, description="Physics step (s); default: the model's."
+    )
+    keyframe: str | None = Field(default=None, description="Initial state from this keyframe.")
+    imu_orientation_sensor: str = "imu_quat"
+    imu_gyro_sensor: str = "imu_gyro"
+    imu_accelerometer_sensor: str = "imu_acc"
+
+    def model_path(self, base_dir: Path) -> Path:
+        """The MJCF file."""
+        return (base_dir / self.model).resolve()
+
+    def create(self, joints: Sequence[JointLimits], base_dir: Path) -> MujocoHardware:
+        """Compile the model for ``joints``; raises :class:`ModelError` plainly."""
+        return MujocoHardware(self, joints, base_dir)
+
+    def problems(
+        self, joints: Sequence[JointLimits], base_dir: Path, update_rate: float
+    ) -> list[tuple[str, str]]:
+        """What ``bar validate`` reports: the model compiles, joints match, steps fit a tick."""
+        try:
+            hw = MujocoHardware(self, joints, base_dir)
+        except ModelError as exc:
+            return [("model", str(exc))]
+        try:
+            hw.substeps(1.0 / update_rate)
+        except HardwareError as exc:
+            return [("timestep", str(exc))]
+        return []
+
+
+def substeps_for(period: float, timestep: float) -> int:
+    """How many physics steps make one control period; refuse if not a whole number."""
+    n = period / timestep
+    whole = round(n)
+    if whole < 1 or abs(n - whole) > 1e-6 * max(1.0, n):
+        raise HardwareError(
+            f"the control period {period * 1000:g} ms is not a whole number of physics steps "
+            f"of {timestep * 1000:g} ms ({n:.4g}); change controller_manager.update_rate or "
+            "hardware.timestep so that they fit"
+        )
+    return whole
+
+
+class MujocoHardware:
+    """A MuJoCo simulation behind the :class:`~bar.hardware.SimulatedHardware` protocol."""
+
+    def __init__(
+        self, spec: MujocoHardwareSpec, joints: Sequence[JointLimits], base_dir: Path
+    ) -> None:
+        self.spec = spec
+        self.path = spec.model_path(base_dir)
+        loaded = load_model(self.path, joints, spec.base, spec.base_body, spec.timestep)
+        self.model = loaded.model
+        self.data = mujoco.MjData(self.model)
+        self.floating = loaded.floating
+        self.base_body = loaded.base_body
+        if spec.keyframe is not None:
+            try:
+                key = self.model.key(spec.keyframe).id
+            except KeyError:
+                raise ModelError(f"keyframe {spec.keyframe!r} is not in {self.path}") from None
+            mujoco.mj_resetDataKeyframe(self.model, self.data, key)
+        mujoco.mj_forward(self.model, self.data)
+        self.joint_names: Sequence[str] = tuple(j.name for j in joints)
+        n = len(joints)
+        self.state = HardwareState.zeros(n)
+        self._qpos_index = loaded.qpos_index
+        self._dof_index = loaded.dof_index
+        self._bias_kp = self.model.actuator_biasprm[:, 1]
+        self._bias_kd = self.model.actuator_biasprm[:, 2]
+        self._scratch = np.zeros(n)
+        self._nstep = 0
+        self._period = 0.0
+        self.time = 0.0
+        self.diverged = ""
+        self._bad_qacc_seen = int(self.data.warning[BAD_QACC].number)
+        self._sensors = self._find_imu_sensors()
+        self._body_id = self.model.body(self.base_body).id
+        self.viewer: object | None = None
+
+    def _find_imu_sensors(self) -> tuple[slice, slice, slice] | None:
+        s = self.spec
+        try:
+            spans = [self.model.sensor(name) for name in
+                     (s.imu_orientation_sensor, s.imu_gyro_sensor, s.imu_accelerometer_sensor)]
+        except KeyError:
+            return None
+        quat, gyro, acc = (slice(int(x.adr[0]), int(x.adr[0]) + int(x.dim[0])) for x in spans)
+        return quat, gyro, acc
+
+    @property
+    def timestep(self) -> float:
+        """Physics step, s."""
+        return float(self.model.opt.timestep)
+
+    def substeps(self, period: float) -> int:
+        """Physics steps per control period (raises if it is not a whole number)."""
+        return substeps_for(period, self.timestep)
+
+    def start(self) -> None:
+        """Nothing to open: the model is compiled."""
+
+    def read(self, time: float) -> None:
+        """Joint state, applied torques and IMU into ``state``."""
+        s = self.state
+        if self.diverged:
+            s.position.fill(math.nan)
+            s.velocity.fill(math.nan)
+            s.last_update.fill(time)
+            return
+        d = self.data
+        np.take(d.qpos, self._qpos_index, out=s.position)
+        np.take(d.qvel, self._dof_index, out=s.velocity)
+        np.copyto(s.effort, d.actuator_force)
+        if self._sensors is not None:
+            quat, gyro, acc = self._sensors
+            s.imu_orientation[:] = d.sensordata[quat]
+            s.imu_angular_velocity[:] = d.sensordata[gyro]
+            s.imu_linear_acceleration[:] = d.sensordata[acc]
+        else:
+            s.imu_orientation[:] = d.xquat[self._body_id]
+            if self.floating:
+                s.imu_angular_velocity[:] = d.qvel[3:6]
+        s.last_update.fill(time)
+
+    def write(self, commands: NDArray[np.float64], time: float) -> None:
+        """Load the MIT command into the actuators: ctrl = kp q* + kd dq* + tau_ff."""
+        kp = commands[:, STIFFNESS]
+        kd = commands[:, DAMPING]
+        np.negative(kp, out=self._bias_kp)
+        np.negative(kd, out=self._bias_kd)
+        ctrl = self.data.ctrl
+        np.multiply(kp, commands[:, POSITION], out=ctrl)
+        np.multiply(kd, commands[:, VELOCITY], out=self._scratch)
+        ctrl += self._scratch
+        ctrl += commands[:, EFFORT]
+
+    def step(self, period: float) -> None:
+        """Advance ``period`` seconds: a whole number of physics steps."""
+        if period != self._period:
+            self._nstep = self.substeps(period)
+            self._period = period
+        if self.diverged:
+            return
+        mujoco.mj_step(self.model, self.data, nstep=self._nstep)
+        self.time += period
+        d = self.data
+        bad = int(d.warning[BAD_QACC].number)
+        if bad != self._bad_qacc_seen or not math.isfinite(float(d.qpos.sum() + d.qvel.sum())):
+            self._bad_qacc_seen = bad
+            self.diverged = (
+                f"the simulation became unstable at t = {self.time:.3f} s "
+                "(non-finite state or MuJoCo bad-acceleration reset)"
+            )
+
+    def stop(self) -> None:
+        """Zero the actuators; close the viewer if one is open."""
+        self.data.ctrl[:] = 0.0
+        self._bias_kp[:] = 0.0
+        self._bias_kd[:] = 0.0
+        close = getattr(self.viewer, "close", None)
+        if close is not None:
+            close()
+        self.viewer = None

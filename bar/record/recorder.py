@@ -1,0 +1,96 @@
+"""Record a running stack to an MCAP file, on the seed's topic names, with JSON schemas.
+
+Topics: ``/lite/joint_states``, ``/lite/joint_commands`` (the commands handed to the
+hardware, as MITCommand), ``/imu/data``, ``/control_mode``, ``/safety_status``,
+``/standby_controller/state``. High-rate topics are kept at ``rate_hz`` (default 100);
+events (mode, safety, standby state) are all kept. ``close()`` always leaves a readable
+file, and is safe to call twice (a Ctrl-C path and a ``finally`` may both call it).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import IO, Any
+
+from mcap.writer import Writer
+
+from bar.msgs import Header, MITCommand
+from bar.record.schemas import SCHEMA_OF, SCHEMAS, encode
+from bar.runtime.loop import ControlLoop
+
+COMMANDS_TOPIC = "/lite/joint_commands"
+HIGH_RATE = {"/lite/joint_states", "/imu/data", COMMANDS_TOPIC}
+TOPICS = ("/lite/joint_states", COMMANDS_TOPIC, "/imu/data", "/control_mode", "/safety_status",
+          "/standby_controller/state")
+
+
+class McapRecorder:
+    """Taps the bus and the loop; write with :meth:`close`."""
+
+    def __init__(self, path: str | Path, loop: ControlLoop, rate_hz: float = 100.0) -> None:
+        self.path = Path(path)
+        self.loop = loop
+        self._stream: IO[bytes] = self.path.open("wb")
+        self._writer = Writer(self._stream)
+        self._writer.start(profile="", library="bar")
+        self._schemas = {
+            name: self._writer.register_schema(name, "jsonschema", json.dumps(s).encode())
+            for name, s in SCHEMAS.items()
+        }
+        self._channels: dict[str, int] = {}
+        self._every = 1.0 / rate_hz
+        self._next: dict[str, float] = {}
+        self._closed = False
+        self.messages = 0
+        stack = loop.stack
+        self._names = list(stack.loaded.robot.joint_names)
+        stack.bus.tap(self._on_message)
+        loop.after_write.append(self._on_commands)
+        for topic in TOPICS:  # latched messages published before we started
+            latest = stack.bus.latest(topic)
+            if latest is not None:
+                self._on_message(topic, latest)
+
+    def _channel(self, topic: str, msg: Any) -> int | None:
+        channel = self._channels.get(topic)
+        if channel is None:
+            schema = SCHEMA_OF.get(type(msg))
+            if schema is None:
+                return None
+            channel = self._writer.register_channel(topic, "json", self._schemas[schema])
+            self._channels[topic] = channel
+        return channel
+
+    def _on_message(self, topic: str, msg: Any) -> None:
+        if self._closed or topic not in TOPICS:
+            return
+        t = self.loop.stack.clock.now()
+        if topic in HIGH_RATE:
+            if t < self._next.get(topic, 0.0):
+                return
+            self._next[topic] = t + self._every
+        channel = self._channel(topic, msg)
+        if channel is None:
+            return
+        ns = round(t * 1e9)
+        self._writer.add_message(channel, log_time=ns, data=encode(msg), publish_time=ns)
+        self.messages += 1
+
+    def _on_commands(self, t: float) -> None:
+        if self._closed or t < self._next.get(COMMANDS_TOPIC, 0.0):
+            return
+        c = self.loop.stack.manager.table.commands
+        msg = MITCommand(Header(t), self._names, c[:, 0].copy(), c[:, 1].copy(),
+                         c[:, 2].copy(), c[:, 3].copy(), c[:, 4].copy())
+        self._on_message(COMMANDS_TOPIC, msg)
+
+    def close(self) -> None:
+        """Finish the file (summary, index) and close it."""
+        if self._closed:
+            return
+        self._closed = True
+        if self._on_commands in self.loop.after_write:
+            self.loop.after_write.remove(self._on_commands)
+        self._writer.finish()
+        self._stream.close()
