@@ -52,7 +52,7 @@ class CommandLimiter:
 
     def apply(self, commands: NDArray[np.float64]) -> bool:
         """Clamp in place; return False if some row was non-finite (and was zeroed)."""
-        finite = math.isfinite(float(commands.sum()))
+        finite = math.isfinite(float(np.add.reduce(commands, axis=None)))
         if not finite:
             bad = ~np.isfinite(commands).all(axis=1)
             if bad.any():
@@ -63,5 +63,7 @@ class CommandLimiter:
                 )
             else:  # only an overflowing sum of huge finite values; the clip handles them
                 finite = True
-        np.clip(commands, self.lower, self.upper, out=commands)
+        # maximum/minimum rather than np.clip: same result, a third of the call overhead.
+        np.maximum(commands, self.lower, out=commands)
+        np.minimum(commands, self.upper, out=commands)
         return finite

@@ -134,6 +134,7 @@ class ControllerManager:
         self._owner = np.full(self.table.commands.shape, -1, dtype=np.intp)
         self._free = np.ones(self.table.commands.shape, dtype=bool)
         self._any_free = True
+        self._run_list: list[Any] = []
         self._fallback_listeners: list[Callable[[FallbackEvent], None]] = []
         self.fallback_events: list[FallbackEvent] = []
         """Every fallback so far, oldest first."""
@@ -369,6 +370,16 @@ class ControllerManager:
     def _refresh_free(self) -> None:
         np.less(self._owner, 0, out=self._free)
         self._any_free = bool(self._free.any())
+        # What update() iterates: bound methods, and no loan copies for views.
+        self._run_list = [
+            (
+                e,
+                e.controller.update,
+                None if e.state_loan is None or e.state_loan.is_view else e.state_loan.pull,
+                None if e.command_loan is None or e.command_loan.is_view else e.command_loan.push,
+            )
+            for e in self._active
+        ]
 
     def _call_hook(self, entry: _Entry, hook: str) -> ReturnType:
         try:
@@ -387,12 +398,21 @@ class ControllerManager:
     def update(self, time: float, period: float) -> list[FallbackEvent]:
         """One cycle: every active controller, fallbacks for failures, unclaimed → zero, clamp."""
         failed: list[tuple[_Entry, str]] | None = None
-        for entry in self._active:
-            reason = self._run(entry, time, period)
-            if reason:
-                if failed is None:
-                    failed = []
-                failed.append((entry, reason))
+        ok = ReturnType.OK
+        for entry, update, pull, push in self._run_list:
+            if pull is not None:
+                pull()
+            try:
+                result = update(time, period)
+            except Exception as exc:
+                log.exception("%s.update raised", entry.controller.name)
+                failed = [*(failed or []), (entry, f"update raised {type(exc).__name__}: {exc}")]
+                continue
+            if result is not ok:
+                failed = [*(failed or []), (entry, f"update returned {result}")]
+                continue
+            if push is not None:
+                push()
         events = self._fall_back(failed, time, period) if failed else []
         if self._any_free:
             self.table.commands[self._free] = 0.0

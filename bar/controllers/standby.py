@@ -133,7 +133,6 @@ class StandbyController(ControllerInterface):
         self.target_stiffness = np.asarray(p.target_stiffness, dtype=float)
         self.target_damping = np.asarray(p.target_damping, dtype=float)
         self.captured_position = np.zeros(n)
-        self._scratch = np.zeros(n)
         self._publish_every = 1.0 / p.state_publish_rate
         self._state_pub = self.context.bus.publisher(self.context.topic("~/state"), latched())
         self._reset()
@@ -149,6 +148,15 @@ class StandbyController(ControllerInterface):
 
     def on_activate(self) -> ReturnType:
         self.captured_position[:] = self.state[:, POSITION]
+        # Velocity and effort stay 0 for the whole activation; write them once and keep
+        # views of the three columns update() writes.
+        self.command.fill(0.0)
+        self._position = self.command[:, POSITION]
+        self._stiffness = self.command[:, STIFFNESS]
+        self._damping = self.command[:, DAMPING]
+        self._ends = self.ends.tolist()
+        self._starts = self.starts.tolist()
+        self._durations = self.durations.tolist()
         self._reset()
         self._publish(self.context.now())
         return ReturnType.OK
@@ -162,28 +170,28 @@ class StandbyController(ControllerInterface):
         if self._t0 is None:
             self._t0 = time
         elapsed = time - self._t0
-        cmd = self.command
-        cmd.fill(0.0)
         changed = False
-        while self.segment < len(self.durations) - 1 and elapsed >= self.ends[self.segment]:
+        ends = self._ends
+        while self.segment < len(ends) - 1 and elapsed >= ends[self.segment]:
             self.segment += 1
             changed = True
+        position = self._position
         if elapsed >= self.total:
-            cmd[:, POSITION] = self.poses[-1]
+            np.copyto(position, self.poses[-1])
             changed |= not self.is_finished
             self.is_finished = True
         else:
             seg = self.segment
             start = self.captured_position if seg == 0 else self.poses[seg - 1]
-            alpha = (elapsed - self.starts[seg]) / self.durations[seg]
-            np.subtract(self.poses[seg], start, out=self._scratch)
-            self._scratch *= alpha
-            self._scratch += start
-            cmd[:, POSITION] = self._scratch
-        ramp = min(1.0, elapsed / self.durations[0])
-        np.multiply(self.target_stiffness, ramp, out=cmd[:, STIFFNESS])
-        np.multiply(self.target_damping, ramp, out=cmd[:, DAMPING])
-        self.progress = min(1.0, elapsed / self.total)
+            alpha = (elapsed - self._starts[seg]) / self._durations[seg]
+            np.subtract(self.poses[seg], start, out=position)
+            position *= alpha
+            position += start
+        first = self._durations[0]
+        ramp = elapsed / first if elapsed < first else 1.0
+        np.multiply(self.target_stiffness, ramp, out=self._stiffness)
+        np.multiply(self.target_damping, ramp, out=self._damping)
+        self.progress = elapsed / self.total if elapsed < self.total else 1.0
         if changed or time >= self._next_publish:
             self._next_publish = time + self._publish_every
             self._publish(time)

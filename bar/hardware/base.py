@@ -36,17 +36,22 @@ class HardwareState:
     motor_fault: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
     """Per joint, whether the motor reports a fault (where the hardware can tell)."""
     motor_fault_message: list[str] = field(default_factory=list)
+    stacked: NDArray[np.float64] | None = None
+    """(3, n) array whose rows are position, velocity, effort, when they are its views: the
+    loop then copies all three into the state table at once. Write the arrays in place."""
 
     @classmethod
     def zeros(cls, n: int) -> HardwareState:
-        """Buffers for ``n`` joints."""
+        """Buffers for ``n`` joints (position, velocity, effort as rows of ``stacked``)."""
+        stacked = np.zeros((3, n))
         return cls(
-            position=np.zeros(n),
-            velocity=np.zeros(n),
-            effort=np.zeros(n),
+            position=stacked[0],
+            velocity=stacked[1],
+            effort=stacked[2],
             last_update=np.zeros(n),
             motor_fault=np.zeros(n, dtype=bool),
             motor_fault_message=[""] * n,
+            stacked=stacked,
         )
 
 

@@ -122,8 +122,18 @@ class MujocoHardware:
         self._period = 0.0
         self.time = 0.0
         self.diverged = ""
-        self._bad_qacc_seen = int(self.data.warning[BAD_QACC].number)
+        self._bad_qacc = self.data.warning[BAD_QACC]
+        self._bad_qacc_seen = int(self._bad_qacc.number)
         self._sensors = self._find_imu_sensors()
+        if self._sensors is not None:
+            # One take per tick fills a buffer the three IMU arrays of ``state`` view.
+            quat, gyro, acc = self._sensors
+            self._imu_index = np.r_[quat, gyro, acc].astype(np.intp)
+            self._imu = np.zeros(len(self._imu_index))
+            s = self.state
+            s.imu_orientation = self._imu[0:4]
+            s.imu_angular_velocity = self._imu[4:7]
+            s.imu_linear_acceleration = self._imu[7:10]
         self._body_id = self.model.body(self.base_body).id
         self.viewer: object | None = None
 
@@ -135,6 +145,8 @@ class MujocoHardware:
         except KeyError:
             return None
         quat, gyro, acc = (slice(int(x.adr[0]), int(x.adr[0]) + int(x.dim[0])) for x in spans)
+        if (quat.stop - quat.start, gyro.stop - gyro.start, acc.stop - acc.start) != (4, 3, 3):
+            return None
         return quat, gyro, acc
 
     @property
@@ -158,14 +170,11 @@ class MujocoHardware:
             s.last_update.fill(time)
             return
         d = self.data
-        np.take(d.qpos, self._qpos_index, out=s.position)
-        np.take(d.qvel, self._dof_index, out=s.velocity)
+        d.qpos.take(self._qpos_index, out=s.position)
+        d.qvel.take(self._dof_index, out=s.velocity)
         np.copyto(s.effort, d.actuator_force)
         if self._sensors is not None:
-            quat, gyro, acc = self._sensors
-            s.imu_orientation[:] = d.sensordata[quat]
-            s.imu_angular_velocity[:] = d.sensordata[gyro]
-            s.imu_linear_acceleration[:] = d.sensordata[acc]
+            d.sensordata.take(self._imu_index, out=self._imu)
         else:
             s.imu_orientation[:] = d.xquat[self._body_id]
             if self.floating:
@@ -194,8 +203,9 @@ class MujocoHardware:
         mujoco.mj_step(self.model, self.data, nstep=self._nstep)
         self.time += period
         d = self.data
-        bad = int(d.warning[BAD_QACC].number)
-        if bad != self._bad_qacc_seen or not math.isfinite(float(d.qpos.sum() + d.qvel.sum())):
+        bad = int(self._bad_qacc.number)
+        # Velocities blow up first; a non-finite position then reaches the safety monitor.
+        if bad != self._bad_qacc_seen or not math.isfinite(float(np.add.reduce(d.qvel))):
             self._bad_qacc_seen = bad
             self.diverged = (
                 f"the simulation became unstable at t = {self.time:.3f} s "

@@ -65,9 +65,15 @@ class ControlLoop:
         hw.read(t)
         s = hw.state
         states = self._states
-        states[:, POSITION] = s.position
-        states[:, VELOCITY] = s.velocity
-        states[:, EFFORT] = s.effort
+        stacked = s.stacked
+        if stacked is not None and all(
+            a.base is s.stacked for a in (s.position, s.velocity, s.effort)
+        ):
+            np.copyto(states, stacked.T)
+        else:
+            states[:, POSITION] = s.position
+            states[:, VELOCITY] = s.velocity
+            states[:, EFFORT] = s.effort
         if s.has_imu and self._imu_pub.has_subscribers:
             self._imu_pub.publish(
                 Imu(Header(t), s.imu_orientation.copy(), s.imu_angular_velocity.copy(),

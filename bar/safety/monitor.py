@@ -49,6 +49,15 @@ class SafetyMonitor:
         self._vmax = np.array([lim.velocity_max * spec.velocity_factor for lim in limits])
         self._tmax = np.array([lim.effort_max * spec.effort_factor for lim in limits])
         self._bad = np.zeros(n, dtype=bool)
+        # The fast screen compares one stacked array against one stacked bound:
+        # rows −q > −lower, q > upper, |dq| > vmax, |tau| > tmax, age > timeout.
+        self._values = np.zeros((5, n))
+        self._bounds = np.vstack([-self._lower, self._upper, self._vmax, self._tmax,
+                                  np.full(n, spec.state_timeout_ms / 1000.0)])
+        self._over = np.zeros((5, n), dtype=bool)
+        self._max_xy2 = (
+            None if spec.max_tilt is None else (1.0 - math.cos(min(spec.max_tilt, math.pi))) / 2
+        )
         self._scratch = np.zeros(n)
         self._timeout = spec.state_timeout_ms / 1000.0
         self._publish_every = 1.0 / spec.publish_rate_hz
@@ -106,7 +115,43 @@ class SafetyMonitor:
         for i in np.flatnonzero(self._bad):
             faults.append(Fault(kind, self.names[i], float(values[i]), float(limits[i])))
 
+    def _screen(self, time: float, s: HardwareState) -> bool:
+        """True when every joint is finite and inside every bound (no allocation)."""
+        v = self._values
+        np.negative(s.position, out=v[0])
+        np.copyto(v[1], s.position)
+        np.abs(s.velocity, out=v[2])
+        np.abs(s.effort, out=v[3])
+        if len(s.last_update) == len(s.position):
+            np.subtract(time, s.last_update, out=v[4])
+        else:
+            v[4].fill(0.0)
+        if not math.isfinite(float(np.add.reduce(v, axis=None))):
+            return False
+        np.greater(v, self._bounds, out=self._over)
+        return not self._over.any()
+
     def _faults(self, time: float, s: HardwareState, commands_finite: bool) -> list[Fault]:
+        if (
+            self._screen(time, s)
+            and commands_finite
+            and not self.injected
+            and not (self.spec.motor_faults and s.motor_fault.any())
+            and not self._tilted(s)
+        ):
+            return []
+        return self._classify(time, s, commands_finite)
+
+    def _tilted(self, s: HardwareState) -> bool:
+        if self._max_xy2 is None or not s.has_imu:
+            return False
+        w, x, y, z = s.imu_orientation.tolist()
+        # cos(tilt) = 1 − 2(x² + y²): compare x² + y² with its bound; NaN counts as tilted.
+        xy2 = x * x + y * y + 0.0 * (w + z)
+        return not xy2 <= self._max_xy2
+
+    def _classify(self, time: float, s: HardwareState, commands_finite: bool) -> list[Fault]:
+        """Every fault, named and valued (only when the screen found something)."""
         faults: list[Fault] = []
         bad = self._bad
         q, dq, tau = s.position, s.velocity, s.effort
