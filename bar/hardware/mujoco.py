@@ -5,7 +5,8 @@ Each control tick, ``write`` loads the MIT command into the model's bar actuator
 in one ``mj_step`` call, so MuJoCo applies the MIT law at every physics step with that
 step's q and dq, clamped to the effort limits. ``read`` returns joint positions,
 velocities, the applied torques and the IMU (orientation, gyro, accelerometer sensors on
-the IMU site; the base body's pose when the model has none).
+the IMU site; when the model has none, the base body's orientation relative to the one it
+had at start, and its free joint's angular velocity).
 
 A simulation that goes unstable (a non-finite state, or MuJoCo's bad-acceleration reset)
 is never hidden: from then on ``read`` reports NaN, which the safety monitor turns into a
@@ -30,7 +31,11 @@ from bar.errors import HardwareError
 from bar.hardware.base import HardwareState
 from bar.hardware.mujoco_model import ModelError, load_model
 
-BAD_QACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
+INSTABILITY_WARNINGS = tuple(
+    int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                     mujoco.mjtWarning.mjWARN_BADQACC)
+)
+"""MuJoCo resets the simulation when it sees these; for bar they mean it went unstable."""
 
 
 class MujocoHardwareSpec(BaseModel):
@@ -122,8 +127,8 @@ class MujocoHardware:
         self._period = 0.0
         self.time = 0.0
         self.diverged = ""
-        self._bad_qacc = self.data.warning[BAD_QACC]
-        self._bad_qacc_seen = int(self._bad_qacc.number)
+        self._instability = [self.data.warning[w] for w in INSTABILITY_WARNINGS]
+        self._instability_seen = self._instability_count()
         self._sensors = self._find_imu_sensors()
         if self._sensors is not None:
             # One take per tick fills a buffer the three IMU arrays of ``state`` view.
@@ -135,6 +140,10 @@ class MujocoHardware:
             s.imu_angular_velocity = self._imu[4:7]
             s.imu_linear_acceleration = self._imu[7:10]
         self._body_id = self.model.body(self.base_body).id
+        # Without IMU sensors the base body's pose stands in, relative to its pose at start:
+        # many models' root frames are not z-up (dm_control's CMU humanoid lies on its side).
+        self._base_inverse = np.zeros(4)
+        mujoco.mju_negQuat(self._base_inverse, self.data.xquat[self._body_id])
         self.viewer: object | None = None
 
     def _find_imu_sensors(self) -> tuple[slice, slice, slice] | None:
@@ -148,6 +157,9 @@ class MujocoHardware:
         if (quat.stop - quat.start, gyro.stop - gyro.start, acc.stop - acc.start) != (4, 3, 3):
             return None
         return quat, gyro, acc
+
+    def _instability_count(self) -> int:
+        return sum(int(w.number) for w in self._instability)
 
     @property
     def timestep(self) -> float:
@@ -176,7 +188,7 @@ class MujocoHardware:
         if self._sensors is not None:
             d.sensordata.take(self._imu_index, out=self._imu)
         else:
-            s.imu_orientation[:] = d.xquat[self._body_id]
+            mujoco.mju_mulQuat(s.imu_orientation, self._base_inverse, d.xquat[self._body_id])
             if self.floating:
                 s.imu_angular_velocity[:] = d.qvel[3:6]
         s.last_update.fill(time)
@@ -203,13 +215,13 @@ class MujocoHardware:
         mujoco.mj_step(self.model, self.data, nstep=self._nstep)
         self.time += period
         d = self.data
-        bad = int(self._bad_qacc.number)
+        bad = self._instability_count()
         # Velocities blow up first; a non-finite position then reaches the safety monitor.
-        if bad != self._bad_qacc_seen or not math.isfinite(float(np.add.reduce(d.qvel))):
-            self._bad_qacc_seen = bad
+        if bad != self._instability_seen or not math.isfinite(float(np.add.reduce(d.qvel))):
+            self._instability_seen = bad
             self.diverged = (
                 f"the simulation became unstable at t = {self.time:.3f} s "
-                "(non-finite state or MuJoCo bad-acceleration reset)"
+                "(non-finite or huge state: MuJoCo reset it)"
             )
 
     def stop(self) -> None:

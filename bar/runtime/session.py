@@ -24,6 +24,7 @@ from bar.runtime.script import ScriptEvent, ScriptRunner
 DEFAULT_SCRIPT = "1.0:damp,2.0:load,6.5:start_locomotion,8.5:damp,9.5:quit"
 """The operator's usual session: zero torque, DAMP, LOAD, standby (4 s), START, DAMP, QUIT."""
 DEFAULT_MAX_DURATION_S = 60.0
+STOP_GRACE_TICKS = 3
 
 
 @dataclass
@@ -114,13 +115,15 @@ def run_session(
     error = ""
     wall0 = time.perf_counter()
     next_progress = 0.0
+    stop_at: int | None = None
     try:
         for k in range(ticks):
-            if loop.finished:
+            if loop.finished or (stop_at is not None and k >= stop_at):
                 break
             loop.tick()
-            if stop_check is not None and (error := stop_check()):
-                break
+            if stop_at is None and stop_check is not None and (error := stop_check()):
+                # A few more ticks so the safety monitor reports it and the chart goes soft.
+                stop_at = k + 1 + STOP_GRACE_TICKS
             if realtime:
                 due = wall0 + (k + 1) * period
                 slack = due - time.perf_counter()

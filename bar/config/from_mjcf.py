@@ -1,0 +1,237 @@
+"""``bar init --from-mjcf``: a starting robot file for any MJCF model.
+
+Joints: the model's hinge and slide joints in tree order. Limits: the joint ranges (±π rad
+or ±1 m where a joint is unlimited), efforts from the actuators' force ranges (or the
+joints' ``actuatorfrcrange``, else ``default_effort``), velocities ``default_velocity``.
+
+Gains are chosen from each joint's own inertia so that any model is stable from the first
+run: natural frequency ω = min(2π·``stance_hz``, 0.25 / timestep) and critical damping,
+K_p = I ω², K_d = 2 I ω with I the joint's diagonal mass-matrix entry plus armature at the
+reference pose — then capped so that K_p · 1 rad stays within twice the effort limit.
+Standby goes to the model's reference pose (``qpos0``, clipped inside the limits) over
+3 s. The statechart is bar's, copied next to the robot file so it can be edited.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+
+from bar.hardware.mujoco_model import ACTUATED_JOINTS, load_spec
+
+SHIPPED_CHART = Path(__file__).resolve().parents[2] / "statecharts" / "mode_manager.yaml"
+
+
+@dataclass
+class JointInfo:
+    """What bar init learned about one joint of the model."""
+
+    name: str
+    lower: float
+    upper: float
+    effort: float
+    velocity: float
+    reference: float
+    stiffness: float
+    damping: float
+
+
+def _efforts(model: mujoco.MjModel, default: float) -> dict[int, float]:
+    out: dict[int, float] = {}
+    for a in range(model.nu):
+        if int(model.actuator_trntype[a]) != int(mujoco.mjtTrn.mjTRN_JOINT):
+            continue
+        j = int(model.actuator_trnid[a, 0])
+        gear = abs(float(model.actuator_gear[a, 0])) or 1.0
+        if model.actuator_forcelimited[a]:
+            lo, hi = model.actuator_forcerange[a]
+            effort = max(abs(lo), abs(hi))
+        elif (model.actuator_ctrllimited[a] and model.actuator_biastype[a] == 0
+              and model.actuator_gaintype[a] == 0):
+            lo, hi = model.actuator_ctrlrange[a]
+            effort = max(abs(lo), abs(hi)) * gear * abs(float(model.actuator_gainprm[a, 0]))
+        else:
+            continue
+        if effort > 0:
+            out[j] = max(out.get(j, 0.0), float(effort))
+    for j in range(model.njnt):
+        if j not in out and model.jnt_actfrclimited[j]:
+            lo, hi = model.jnt_actfrcrange[j]
+            if max(abs(lo), abs(hi)) > 0:
+                out[j] = float(max(abs(lo), abs(hi)))
+    return {j: out.get(j, default) for j in range(model.njnt)}
+
+
+def inspect_model(
+    path: Path,
+    default_effort: float = 100.0,
+    default_velocity: float = 20.0,
+    stance_hz: float = 4.0,
+) -> tuple[list[JointInfo], bool, float]:
+    """The joints of ``path``, whether it has a free joint, and its timestep."""
+    spec = load_spec(path)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    efforts = _efforts(model, default_effort)
+    free = int(mujoco.mjtJoint.mjJNT_FREE)
+    floating = any(int(model.jnt_type[j]) == free for j in range(model.njnt))
+    dt = float(model.opt.timestep)
+    omega_cap = 0.25 / dt
+    joints: list[JointInfo] = []
+    for j in range(model.njnt):
+        kind = int(model.jnt_type[j])
+        if kind not in {int(k) for k in ACTUATED_JOINTS}:
+            continue
+        hinge = kind == int(mujoco.mjtJoint.mjJNT_HINGE)
+        if model.jnt_limited[j]:
+            lower, upper = (float(x) for x in model.jnt_range[j])
+        else:
+            lower, upper = (-math.pi, math.pi) if hinge else (-1.0, 1.0)
+        dof = int(model.jnt_dofadr[j])
+        inertia = float(model.dof_M0[dof] + model.dof_armature[dof])
+        inertia = max(inertia, 1e-6)
+        omega = min(2 * math.pi * stance_hz, omega_cap)
+        effort = efforts[j]
+        kp = min(inertia * omega * omega, 2.0 * effort)
+        kd = 2.0 * math.sqrt(kp * inertia)
+        ref = float(model.qpos0[int(model.jnt_qposadr[j])])
+        margin = 0.02 * (upper - lower)
+        ref = min(max(ref, lower + margin), upper - margin)
+        name = model.joint(j).name or f"joint_{j}"
+        joints.append(JointInfo(name, lower, upper, effort,
+                                default_velocity if hinge else default_velocity / 10,
+                                ref, kp, kd))
+    return joints, floating, dt
+
+
+def _round(x: float, digits: int = 4) -> float:
+    if x == 0:
+        return 0.0
+    return float(f"{x:.{digits}g}")
+
+
+def _vector(values: list[float]) -> str:
+    return "[" + ", ".join(f"{_round(v):g}" for v in values) + "]"
+
+
+def update_rate_for(timestep: float, wanted: float = 500.0) -> float:
+    """The control rate nearest ``wanted`` that is a whole number of physics steps."""
+    steps = max(1, round(1.0 / (wanted * timestep)))
+    return 1.0 / (steps * timestep)
+
+
+def robot_yaml(
+    model_path: Path,
+    out: Path,
+    name: str,
+    base: str = "auto",
+    default_effort: float = 100.0,
+    default_velocity: float = 20.0,
+) -> tuple[str, Path]:
+    """The robot file's text and the chart file it refers to (next to ``out``)."""
+    joints, floating, dt = inspect_model(model_path, default_effort, default_velocity)
+    if not joints:
+        raise ValueError(f"{model_path} has no hinge or slide joints to control")
+    if base == "auto":
+        base = "floating" if floating else "fixed"
+    rate = update_rate_for(dt)
+    names = [j.name for j in joints]
+    kp = [j.stiffness for j in joints]
+    kd = [j.damping for j in joints]
+    ref = [j.reference for j in joints]
+    model_ref = os.path.relpath(model_path.resolve(), out.resolve().parent)
+    if model_ref.startswith(os.pardir + os.sep + os.pardir):
+        model_ref = str(model_path.resolve())  # far away: an absolute path reads better
+    chart = out.with_name(f"{out.stem}_statechart.yaml")
+    lines = [
+        f"# {name}: generated by `bar init --from-mjcf {model_path.name}`.",
+        "# Review limits and gains before a real robot moves. Gains come from each joint's",
+        "# inertia (critically damped, stable at the model's timestep); see docs/sim.md.",
+        "robot:",
+        f"  name: {name}",
+        f"  stiffness_limit: {_round(max(kp) * 1.5 + 1.0):g}",
+        f"  damping_limit: {_round(max(kd) * 1.5 + 1.0):g}",
+        "  joints:",
+    ]
+    for j in joints:
+        lines.append(
+            f"    - {{name: {j.name}, position_limits: [{_round(j.lower, 6):g}, "
+            f"{_round(j.upper, 6):g}], velocity_limit: {_round(j.velocity):g}, "
+            f"effort_limit: {_round(j.effort):g}}}"
+        )
+    lines += [
+        "",
+        "hardware:",
+        "  type: mujoco",
+        f"  model: {model_ref}",
+        f"  base: {base}",
+        "",
+        "mode_manager:",
+        f"  statechart: {chart.name}",
+        "",
+        "controller_manager:",
+        f"  update_rate: {_round(rate, 6):g}",
+        "  controllers:",
+        "    joint_state_broadcaster:",
+        "      type: bar/JointStateBroadcaster",
+        "    zero_torque_controller:",
+        "      type: bar/ZeroTorqueController",
+        "      params:",
+        "        joints: &joints " + "[" + ", ".join(names) + "]",
+        "    damping_controller:",
+        "      type: bar/DampingController",
+        "      fallback_controllers: [zero_torque_controller]",
+        "      params:",
+        "        joints: *joints",
+        f"        damping: {_vector(kd)}",
+        "    standby_controller:",
+        "      type: bar/StandbyController",
+        "      fallback_controllers: [damping_controller]",
+        "      params:",
+        "        joints: *joints",
+        f"        target_stiffness: {_vector(kp)}",
+        f"        target_damping: {_vector(kd)}",
+        "        segment_durations: [3.0]",
+        "        # The model's reference pose (qpos0), inside the joint limits.",
+        f"        pose_segment_0: {_vector(ref)}",
+        "    rl_policy_controller:",
+        "      type: bar/RLPolicyController",
+        "      fallback_controllers: [damping_controller]",
+        "      params:",
+        "        joints: *joints",
+        f"        default_joint_position: {_vector(ref)}",
+        f"        action_scale: {_vector([0.25] * len(joints))}",
+        f"        stiffness: {_vector(kp)}",
+        f"        damping: {_vector(kd)}",
+        "    remote_policy_controller:",
+        "      type: bar/RemotePolicyController",
+        "      fallback_controllers: [damping_controller]",
+        "      params:",
+        "        joints: *joints",
+        "",
+    ]
+    return "\n".join(lines), chart
+
+
+def write_robot_files(
+    model_path: Path, out: Path, name: str | None = None, base: str = "auto",
+    force: bool = False,
+) -> tuple[Path, Path]:
+    """Write the robot file and its statechart; refuse to overwrite unless ``force``."""
+    text, chart = robot_yaml(model_path, out, name or model_path.stem, base)
+    for path in (out, chart):
+        if path.exists() and not force:
+            raise FileExistsError(f"{path} exists; pass --force to overwrite it")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(text)
+    shutil.copyfile(SHIPPED_CHART, chart)
+    return out, chart
+
+
+__all__ = ["JointInfo", "inspect_model", "robot_yaml", "update_rate_for", "write_robot_files"]

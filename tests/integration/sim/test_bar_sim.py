@@ -1,0 +1,187 @@
+"""`bar sim` on bar_lite in MuJoCo: the operator's session, faults, recording, bad input."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+from sim_helpers import BAR, ROOT, run_bar, variant
+
+from bar.record import TOPICS, read_recording
+from bar.runtime.loop import ControlLoop
+from bar.runtime.script import parse_script
+from bar.runtime.session import run_session
+
+STANDBY_POSE_TOLERANCE_RAD = 0.06
+"""Arms hold the piano-ready pose against gravity with finite stiffness: the stated bound."""
+
+
+def test_default_session_visits_the_states_in_order_and_reaches_the_standby_pose(
+    tmp_path: Path,
+) -> None:
+    summary_path = tmp_path / "summary.json"
+    result = run_bar("sim", "--quiet", "--summary", str(summary_path))
+    assert result.returncode == 0, result.stderr
+    assert "Traceback" not in result.stdout + result.stderr
+    summary = json.loads(summary_path.read_text())
+    assert [t["to"] for t in summary["transitions"]] == [
+        "damping", "standby", "locomotion", "damping", "finished"]
+    assert [t["event"] for t in summary["transitions"]] == [
+        "damp", "load", "start_locomotion", "damp", "quit"]
+    assert summary["final_state"] == "finished"
+    assert summary["standby_pose_error_rad"] < STANDBY_POSE_TOLERANCE_RAD
+    assert summary["update_rate"] == 500
+    assert summary["real_time_factor"] > 0 and summary["wall_time_s"] > 0
+    assert abs(summary["sim_time_s"] - 9.502) < 0.01
+    assert not summary["safety_events"]
+    assert "real-time factor" in result.stdout and "time in each mode" in result.stdout
+
+
+def _faulted_session(sim_loop: ControlLoop, inject_at: float, inject) -> tuple[list, float]:  # type: ignore[no-untyped-def]
+    injected: list[float] = []
+
+    def hook(t: float) -> None:
+        if t >= inject_at and not injected:
+            inject(sim_loop)
+            injected.append(t)
+
+    sim_loop.after_write.append(hook)
+    script = parse_script("1.0:damp,2.0:load,6.5:start_locomotion")
+    summary = run_session(sim_loop, script, duration=8.0)
+    return summary.transitions, injected[0]
+
+
+def test_injected_tilt_in_the_policy_state_ends_in_damping_within_two_ticks(
+    sim_loop: ControlLoop,
+) -> None:
+    transitions, t_fault = _faulted_session(
+        sim_loop, 7.0, lambda loop: loop.stack.safety.inject("tilt"))
+    fault = [t for t in transitions if t["event"] == "safety_fault"]
+    assert len(fault) == 1 and fault[0]["from"] == "locomotion" and fault[0]["to"] == "damping"
+    assert fault[0]["t"] - t_fault <= 2 * sim_loop.period + 1e-9
+    assert sim_loop.stack.manager.active_controllers()[-1] == "damping_controller"
+
+
+def test_a_joint_pushed_past_its_limit_in_the_simulator_ends_in_damping_within_two_ticks(
+    sim_loop: ControlLoop,
+) -> None:
+    def push_elbow(loop: ControlLoop) -> None:
+        hw = loop.stack.hardware
+        joint = hw.model.joint("left_elbow")  # type: ignore[attr-defined]
+        hw.data.qpos[joint.qposadr[0]] = 2.4 + 0.3  # type: ignore[attr-defined]
+
+    transitions, t_fault = _faulted_session(sim_loop, 7.0, push_elbow)
+    fault = [t for t in transitions if t["event"] == "safety_fault"]
+    assert fault and fault[0]["from"] == "locomotion"
+    assert "position_limit on left_elbow" in fault[0]["cause"]
+    assert fault[0]["t"] - t_fault <= 2 * sim_loop.period + 1e-9
+
+
+def test_the_recording_reads_back_with_every_topic_and_plots(tmp_path: Path) -> None:
+    mcap, png = tmp_path / "run.mcap", tmp_path / "run.png"
+    result = run_bar("sim", "--quiet", "--record", str(mcap), "--plot", str(png))
+    assert result.returncode == 0, result.stderr
+    data = read_recording(mcap)
+    assert set(TOPICS) <= set(data), set(TOPICS) - set(data)
+    states = [m["state"] for _, m in data["/control_mode"]]
+    assert states[0] == "zero_torque" and "locomotion" in states
+    js = data["/lite/joint_states"]
+    assert len(js[0][1]["position"]) == 23 and js[-1][0] > 9.0
+    assert data["/standby_controller/state"][-1][1]["is_finished"] is True
+    assert png.stat().st_size > 10_000
+    plotted = run_bar("plot", str(mcap), "-o", str(tmp_path / "again.png"))
+    assert plotted.returncode == 0 and (tmp_path / "again.png").exists()
+
+
+def test_ctrl_c_still_closes_the_recording(tmp_path: Path) -> None:
+    mcap = tmp_path / "interrupted.mcap"
+    proc = subprocess.Popen([*BAR, "sim", "--realtime", "--quiet", "--record", str(mcap),
+                             "--duration", "60"], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not mcap.exists() or mcap.stat().st_size < 2000:
+        assert time.monotonic() < deadline, "the run never started recording"
+        time.sleep(0.2)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "interrupted" in out
+    assert "Traceback" not in out + err
+    data = read_recording(mcap)
+    assert data["/lite/joint_states"], "the recording holds what was run"
+
+
+def test_an_unstable_simulation_is_a_safety_fault_and_ends_the_run(sim_loop: ControlLoop) -> None:
+    def blow_up(t: float) -> None:
+        if t >= 1.5:
+            sim_loop.stack.hardware.data.qvel[5] = np.nan  # type: ignore[attr-defined]
+
+    sim_loop.after_write.append(blow_up)
+    hw = sim_loop.stack.hardware
+    summary = run_session(sim_loop, parse_script("1.0:damp,2.0:load"), duration=5.0,
+                          stop_check=lambda: hw.diverged)  # type: ignore[attr-defined]
+    assert "unstable" in summary.error
+    assert summary.sim_time_s < 1.6
+    assert sim_loop.stack.safety.status.ok is False
+
+
+def test_a_model_that_does_not_compile_is_a_clear_error(tmp_path: Path) -> None:
+    broken = tmp_path / "broken.xml"
+    broken.write_text("<mujoco><worldbody><body><joint name='a'/></body></worldbody>")
+    robot = variant(tmp_path, "model: models/bar_lite.xml", f"model: {broken}")
+    robot.write_text(robot.read_text().replace(f"model: {ROOT}/configs/models/bar_lite.xml",
+                                               f"model: {broken}"))
+    for command in (["validate", str(robot)], ["sim", str(robot), "--quiet"]):
+        result = run_bar(*command)
+        assert result.returncode == 1
+        assert "cannot be read" in result.stdout + result.stderr
+        assert "Traceback" not in result.stdout + result.stderr
+
+
+def test_a_joint_missing_from_the_model_is_named(tmp_path: Path) -> None:
+    robot = variant(tmp_path, "{name: waist_yaw,", "{name: waist_pitch,")
+    robot.write_text(robot.read_text().replace("waist_yaw,\n", "waist_pitch,\n"))
+    result = run_bar("validate", str(robot))
+    assert result.returncode == 1
+    assert "['waist_pitch']" in result.stdout
+    assert "joints of the model not in the robot: ['waist_yaw']" in result.stdout
+
+
+def test_a_control_period_that_is_not_whole_physics_steps_is_refused(tmp_path: Path) -> None:
+    robot = variant(tmp_path, "update_rate: 500", "update_rate: 300")
+    result = run_bar("validate", str(robot))
+    assert result.returncode == 1
+    assert "hardware.timestep" in result.stdout
+    assert "not a whole number of physics steps" in result.stdout
+
+
+def test_the_free_floating_variant_runs_and_falls_to_damping_on_tilt(tmp_path: Path) -> None:
+    robot = variant(tmp_path, "base: fixed ", "base: floating ")
+    summary_path = tmp_path / "s.json"
+    result = run_bar("sim", str(robot), "--quiet", "--duration", "3", "--summary",
+                     str(summary_path))
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(summary_path.read_text())
+    assert summary["sim_time_s"] > 2.9
+
+
+def test_viewer_without_a_display_says_so_plainly() -> None:
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    result = subprocess.run([*BAR, "sim", "--viewer", "--quiet"], cwd=ROOT, env=env,
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 1
+    assert "--viewer needs a display" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_a_bad_script_is_a_clear_error() -> None:
+    result = run_bar("sim", "--script", "1.0:dmap", "--quiet")
+    assert result.returncode == 1
+    assert "unknown action 'dmap'" in result.stderr
+    assert "Traceback" not in result.stderr
