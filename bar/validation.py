@@ -10,11 +10,15 @@ from pathlib import Path
 
 from bar.config import LoadedConfig, check_file, load_yaml
 from bar.config.checks import Checker, claims_commands
+from bar.config.mode_manager import ModeManagerParams
 from bar.controllers import default_registry
 from bar.errors import ConfigError, Problem
 from bar.modes.checks import ControllerFacts, check_chart
 from bar.modes.joy import binding_problems
 from bar.modes.spec import Chart, load_chart
+
+BROADCASTER_TYPES = frozenset({"bar/JointStateBroadcaster"})
+"""Types known to claim no command interface (read from text, before params are valid)."""
 
 
 @dataclass
@@ -48,7 +52,7 @@ def controller_facts(loaded: LoadedConfig) -> ControllerFacts:
 
 def chart_path(loaded: LoadedConfig) -> Path:
     """Where the robot file's statechart is."""
-    return (loaded.path.parent / loaded.config.mode_manager.statechart).resolve()
+    return loaded.path.parent / loaded.config.mode_manager.statechart
 
 
 def _is_chart_file(path: Path) -> bool:
@@ -57,6 +61,48 @@ def _is_chart_file(path: Path) -> bool:
     except ConfigError:
         return False
     return isinstance(data, dict) and "statechart" in data
+
+
+def _chart_problems_of_broken_file(path: Path) -> list[Problem]:
+    """The chart's own problems when the robot file is broken, so one run shows both.
+
+    Without a valid robot file the chart is checked on its own (not against the robot's
+    controllers); a chart that cannot be found is left to the robot file's errors.
+    """
+    try:
+        data, _ = load_yaml(path)
+    except ConfigError:
+        return []
+    section = data.get("mode_manager") if isinstance(data, dict) else None
+    name = section.get("statechart") if isinstance(section, dict) else None
+    if name is None:
+        name = ModeManagerParams().statechart
+    if not isinstance(name, str):
+        return []
+    cpath = path.parent / name
+    if not cpath.is_file():
+        return []
+    try:
+        return check_chart(load_chart(cpath), _raw_facts(data))
+    except ConfigError as exc:
+        return exc.problems
+
+
+def _raw_facts(data: dict[str, object]) -> ControllerFacts | None:
+    """Controller facts read straight from the file's text, when they are legible."""
+    cm = data.get("controller_manager")
+    controllers = cm.get("controllers") if isinstance(cm, dict) else None
+    if not isinstance(controllers, dict):
+        return None
+    types: dict[str, str] = {}
+    fallbacks: dict[str, list[str]] = {}
+    for name, spec in controllers.items():
+        if isinstance(spec, dict) and isinstance(spec.get("type"), str):
+            types[str(name)] = spec["type"]
+            fb = spec.get("fallback_controllers") or []
+            fallbacks[str(name)] = [str(f) for f in fb] if isinstance(fb, list) else []
+    modes = frozenset(n for n, t in types.items() if t not in BROADCASTER_TYPES)
+    return ControllerFacts(types=types, fallbacks=fallbacks, mode_controllers=modes)
 
 
 def validate_path(path: str | Path) -> Report:
@@ -74,6 +120,7 @@ def validate_path(path: str | Path) -> Report:
     loaded, problems = check_file(path)
     report.loaded, report.problems = loaded, problems
     if loaded is None:
+        report.problems += _chart_problems_of_broken_file(path)
         return report
     checker = Checker(loaded.positions)
     mm = loaded.config.mode_manager
