@@ -1,0 +1,26 @@
+"""MIT-mode CAN motors (CubeMars AK, Damiao DM, Mini Cheetah firmware) through python-can.
+
+* :mod:`~bar.hardware.mit.codec` — command and reply frames, special frames, vectorized;
+* :mod:`~bar.hardware.mit.motors` — the motor models' ranges, with their sources;
+* :mod:`~bar.hardware.mit.mapping` — joint ↔ motor conversion and the motor table's entries;
+* :mod:`~bar.hardware.mit.spec` — the ``hardware: {type: mit_can}`` section and its checks;
+* :mod:`~bar.hardware.mit.driver` — the driver (start, read, write, stop);
+* :mod:`~bar.hardware.mit.sim_motors` — simulated motors on python-can's ``virtual`` bus;
+* :mod:`~bar.hardware.mit.canbus` — opening buses with plain errors, scanning for ids.
+"""
+
+from bar.hardware.mit.driver import Counters, MitCanHardware
+from bar.hardware.mit.motors import PRESETS, MotorModel
+from bar.hardware.mit.sim_motors import SimulatedMotor, SimulatedMotors, SimulationSpec
+from bar.hardware.mit.spec import MitCanHardwareSpec
+
+__all__ = [
+    "PRESETS",
+    "Counters",
+    "MitCanHardware",
+    "MitCanHardwareSpec",
+    "MotorModel",
+    "SimulatedMotor",
+    "SimulatedMotors",
+    "SimulationSpec",
+]

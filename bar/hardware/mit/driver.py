@@ -1,0 +1,496 @@
+"""The ``mit_can`` driver: MIT-mode motors on one python-can bus per channel.
+
+**start** opens every bus (a bus that cannot be opened, or a bitrate the adapter refuses,
+is a :class:`~bar.errors.HardwareError` naming the bus), sends enter-motor-mode to every
+motor, up to ``start_attempts`` times to those that have not answered, and refuses to
+start — naming the silent motors, or those reporting a fault — unless every motor answers
+healthy. It then sends each motor a zero-torque command.
+
+**write** (every tick) encodes all commands at once, sends them all, then collects replies
+until every motor has answered or ``reply_window_ms`` has passed, keeping the newest reply
+of each motor. **read** (next tick) takes what came late, decodes every fresh reply in one
+go, converts to joint space and stamps ``last_update``. A motor silent for
+``reply_timeout_ms``, or reporting a fault state or an over-temperature, gets
+``motor_fault`` set with a message, which the safety monitor turns into a fault naming the
+joint. Nothing here raises while running: bus errors, replies from unknown ids and frames
+of the wrong length are counted (:attr:`MitCanHardware.counters`) and logged once.
+
+**stop** — on a normal exit, Ctrl-C, or an exception anywhere — sends exit-motor-mode to
+every motor (twice to those that do not confirm), closes the buses and stops the
+simulated motors. It is idempotent, also runs from ``atexit``, defers a second Ctrl-C until
+every motor was told, and a SIGTERM or SIGHUP while the driver runs becomes ``SystemExit``
+so that ``finally`` blocks run instead of the process dying with motors enabled.
+"""
+
+from __future__ import annotations
+
+import atexit
+import logging
+import math
+import os
+import signal
+import threading
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from types import FrameType
+from typing import Any
+
+import can
+import numpy as np
+from numpy.typing import NDArray
+
+from bar.control.limits import JointLimits
+from bar.errors import HardwareError
+from bar.hardware.base import HardwareState
+from bar.hardware.mit.canbus import drain, open_bus
+from bar.hardware.mit.codec import (
+    DAMIAO_ENABLED,
+    FORMAT_CODES,
+    ReplyFormat,
+    Special,
+    cubemars_error_name,
+    damiao_state_name,
+    decode_replies,
+    encode_commands,
+    special_frame,
+)
+from bar.hardware.mit.mapping import Motor, MotorMap
+from bar.hardware.mit.sim_motors import SimulatedMotors
+from bar.hardware.mit.spec import MitCanHardwareSpec
+
+log = logging.getLogger(__name__)
+
+TEMPERATURE_HYSTERESIS_C = 5.0
+SILENT, STATUS, HOT = 1, 2, 4
+_DM = FORMAT_CODES[ReplyFormat.DAMIAO]
+_CM = FORMAT_CODES[ReplyFormat.CUBEMARS]
+
+
+@dataclass
+class Counters:
+    """Events counted while running (reported on /diagnostics and at exit)."""
+
+    frames_sent: int = 0
+    frames_received: int = 0
+    send_errors: int = 0
+    late_replies: int = 0
+    """Replies that came after their tick's window (taken at the next read)."""
+    missed_replies: int = 0
+    """Motor-ticks with no reply inside the window."""
+    unknown_id: int = 0
+    bad_length: int = 0
+    error_frames: int = 0
+    special_frame_collisions: int = 0
+    """Commands moved one position count so as not to be a special frame."""
+    non_finite_commands: int = 0
+    fault_events: int = 0
+
+    def as_dict(self) -> dict[str, int]:
+        """Name → count."""
+        return asdict(self)
+
+
+class _Bus:
+    """One opened channel and the motors on it."""
+
+    def __init__(self, name: str, channel: str, motors: list[Motor]) -> None:
+        self.name = name
+        self.channel = channel
+        self.index = np.array([m.index for m in motors], dtype=np.intp)
+        self.motors = motors
+        self.messages = [can.Message(arbitration_id=m.can_id, data=bytes(8), is_extended_id=False)
+                         for m in motors]
+        self.route: dict[tuple[int, int], int] = {
+            key: m.index for m in motors for key in m.reply_keys()
+        }
+        self.bus: can.BusABC | None = None
+        self.warned: set[object] = set()
+
+
+class MitCanHardware:
+    """MIT-mode CAN motors behind the :class:`~bar.hardware.Hardware` protocol."""
+
+    def __init__(self, spec: MitCanHardwareSpec, joints: Sequence[JointLimits]) -> None:
+        motors, problems = spec.resolve(joints)
+        if problems:
+            raise HardwareError("; ".join(message for _, message in problems))
+        self.spec = spec
+        self.motors = motors
+        self.map = MotorMap(motors)
+        n = len(motors)
+        self.joint_names: Sequence[str] = tuple(j.name for j in joints)
+        self.state = HardwareState.zeros(n)
+        self.state.has_imu = False
+        self.counters = Counters()
+        tag = f"bar-sim-{os.getpid()}-{id(self):x}"
+        self._buses: list[_Bus] = []
+        sim_channels: dict[str, str] = {}
+        for name in spec.buses():
+            channel = f"{tag}-{name}" if spec.simulated(name) else name
+            if spec.simulated(name):
+                sim_channels[name] = channel
+            self._buses.append(_Bus(name, channel, [m for m in motors if m.bus == name]))
+        self.sim: SimulatedMotors | None = (
+            SimulatedMotors(motors, sim_channels, spec.simulation) if sim_channels else None
+        )
+        """The simulated motors of the virtual buses (None if there are none)."""
+        self._rx = np.zeros((n, 8), dtype=np.uint8)
+        self._rx_len = np.zeros(n, dtype=np.int64)
+        self._fresh = np.zeros(n, dtype=bool)
+        self._replied = np.zeros(n, dtype=bool)
+        self._frames = np.zeros((n, 8), dtype=np.uint8)
+        self._zero_cmd = np.zeros((n, 5))
+        self._status = np.full(n, -1, dtype=np.int64)
+        self.temperature = np.full(n, np.nan)
+        """Last reported temperature of each motor (°C; NaN: its form reports none)."""
+        self._reason = np.zeros(n, dtype=np.int64)
+        self._is_dm = self.map.formats == _DM
+        self._is_cm = self.map.formats == _CM
+        self._timeout = spec.reply_timeout_ms / 1000.0
+        self._window = spec.reply_window_ms / 1000.0
+        self._send_timeout = spec.send_timeout_ms / 1000.0
+        self._running = False
+        self._opened = False
+        self._signals: dict[int, Any] = {}
+        self.exit_report = ""
+        """What the last stop did (e.g. 'exit motor mode: 23 of 23 motors confirmed')."""
+
+    # ------------------------------------------------------------------ helpers
+    def channel_of(self, bus: str) -> str:
+        """The python-can channel a bus is opened on (private names for simulated buses)."""
+        for b in self._buses:
+            if b.name == bus:
+                return b.channel
+        raise KeyError(f"no bus {bus!r}; buses: {[b.name for b in self._buses]}")
+
+    def diagnostics(self) -> dict[str, float]:
+        """Counters and the motors' state, for ``/diagnostics``."""
+        out: dict[str, float] = {k: float(v) for k, v in self.counters.as_dict().items()}
+        out["motors_faulted"] = float(self.state.motor_fault.sum())
+        finite = self.temperature[np.isfinite(self.temperature)]
+        if finite.size:
+            out["max_temperature_c"] = float(finite.max())
+        return out
+
+    def _send(self, b: _Bus, msg: can.Message) -> bool:
+        assert b.bus is not None
+        try:
+            b.bus.send(msg, timeout=self._send_timeout)
+        except (can.CanError, OSError, ValueError) as exc:
+            self.counters.send_errors += 1
+            self._warn_once(b, "send", "send failed on %s: %s", b.name, exc)
+            return False
+        self.counters.frames_sent += 1
+        return True
+
+    def _warn_once(self, b: _Bus, key: object, fmt: str, *args: object) -> None:
+        if key not in b.warned:
+            b.warned.add(key)
+            log.warning(fmt + " (counted; further ones are not logged)", *args)
+
+    def _route(self, b: _Bus, msg: can.Message) -> int:
+        """File one received frame; the motor index, or -1."""
+        if msg.is_error_frame:
+            self.counters.error_frames += 1
+            return -1
+        data = msg.data
+        n = len(data)
+        if msg.is_remote_frame or msg.is_extended_id:
+            self.counters.unknown_id += 1
+            self._warn_once(b, ("id", msg.arbitration_id), "%s: frame with id 0x%X from no "
+                            "known motor", b.name, msg.arbitration_id)
+            return -1
+        if n != 6 and n != 8:
+            self.counters.bad_length += 1
+            self._warn_once(b, ("len", n), "%s: %d-byte frame from id 0x%X (replies are 6 or "
+                            "8 bytes)", b.name, n, msg.arbitration_id)
+            return -1
+        i = b.route.get((msg.arbitration_id, data[0]), -1)
+        if i < 0:
+            self.counters.unknown_id += 1
+            self._warn_once(b, ("id", msg.arbitration_id, data[0]), "%s: reply from unknown "
+                            "motor (id 0x%X, byte 0 0x%02X)", b.name, msg.arbitration_id,
+                            data[0])
+            return -1
+        self._rx[i, :n] = data
+        self._rx_len[i] = n
+        self._fresh[i] = True
+        self._replied[i] = True
+        self.counters.frames_received += 1
+        return i
+
+    def _collect(self, deadline: float, want: NDArray[np.bool_] | None = None) -> None:
+        """Take replies until every motor in ``want`` answered or ``deadline`` passed."""
+        for b in self._buses:
+            bus = b.bus
+            if bus is None:
+                continue
+            while True:
+                pending = ~self._replied[b.index]
+                if want is not None:
+                    pending &= want[b.index]
+                if not pending.any():
+                    break
+                remaining = deadline - time.perf_counter()
+                if remaining <= 0:
+                    break
+                try:
+                    msg = bus.recv(timeout=remaining)
+                except (can.CanError, OSError) as exc:
+                    self._warn_once(b, "recv", "receive failed on %s: %s", b.name, exc)
+                    break
+                if msg is None:
+                    break
+                self._route(b, msg)
+        self._drain_all()
+
+    def _drain_all(self) -> int:
+        n = 0
+        for b in self._buses:
+            if b.bus is None:
+                continue
+            while True:
+                try:
+                    msg = b.bus.recv(timeout=0.0)
+                except (can.CanError, OSError):
+                    break
+                if msg is None:
+                    break
+                n += self._route(b, msg) >= 0
+        return n
+
+    def _send_special(self, kind: Special, which: NDArray[np.bool_] | None = None) -> None:
+        frame = special_frame(kind)
+        for b in self._buses:
+            if b.bus is None:
+                continue
+            for m, msg in zip(b.motors, b.messages, strict=True):
+                if which is None or which[m.index]:
+                    msg.data[:] = frame
+                    self._send(b, msg)
+
+    # -------------------------------------------------------------------- start
+    def start(self) -> None:
+        """Open the buses and enter motor mode on every motor, or refuse (see module doc)."""
+        if self._running:
+            return
+        try:
+            self._open()
+            self._enable()
+        except BaseException:
+            self._shutdown()
+            raise
+        self._running = True
+        atexit.register(self.stop)
+        self._catch_signals()
+
+    def _open(self) -> None:
+        if self.sim is not None:
+            self.sim.start()
+        self._opened = True
+        for b in self._buses:
+            interface, bitrate, options = self.spec.bus_settings(b.name)
+            b.bus = open_bus(interface, b.channel, bitrate, options)
+            drain(b.bus)
+
+    def _enable(self) -> None:
+        n = self.map.n
+        self._replied[:] = False
+        timeout = self.spec.start_timeout_ms / 1000.0
+        for _ in range(self.spec.start_attempts):
+            self._send_special(Special.ENTER_MOTOR_MODE, ~self._replied)
+            self._collect(time.perf_counter() + timeout)
+            if self._replied.all():
+                break
+        silent = [m.label for m in self.motors if not self._replied[m.index]]
+        if silent:
+            raise HardwareError(
+                f"{len(silent)} of {n} motors did not answer enter-motor-mode "
+                f"({self.spec.start_attempts} tries, {self.spec.start_timeout_ms:g} ms each): "
+                f"{', '.join(silent)}. Check power, wiring, termination, ids and bitrate "
+                "(bar can scan lists the ids that answer)"
+            )
+        self._decode_fresh(0.0)
+        bad = self._evaluate(0.0, report=False)
+        if bad:
+            raise HardwareError("refusing to start: " + "; ".join(bad))
+        self._replied[:] = False
+        self._write(self._zero_cmd)
+        self._collect(time.perf_counter() + timeout)
+
+    # ----------------------------------------------------------------- running
+    def read(self, time: float) -> None:
+        """Take late replies, decode every fresh one, update faults."""
+        if not self._running:
+            return
+        late = self._drain_all()
+        self.counters.late_replies += late
+        self._decode_fresh(time)
+        self._evaluate(time)
+
+    def write(self, commands: NDArray[np.float64], time: float) -> None:
+        """Send every command, then collect replies until the window closes."""
+        if not self._running:
+            return
+        self._replied[:] = False
+        self._write(commands)
+        self._collect(_now() + self._window)
+        self.counters.missed_replies += int(self.map.n - np.count_nonzero(self._replied))
+
+    def _write(self, commands: NDArray[np.float64]) -> None:
+        if not math.isfinite(float(commands.sum())):
+            bad = ~np.isfinite(commands).all(axis=1)
+            self.counters.non_finite_commands += int(bad.sum())
+            commands = commands.copy()
+            commands[bad] = 0.0  # zero torque: kp = kd = tau = 0
+        p, v, kp, kd, t = self.map.commands_to_motor(commands)
+        frames, moved = encode_commands(p, v, kp, kd, t, self.map.ranges, out=self._frames)
+        self.counters.special_frame_collisions += moved
+        raw = frames.tobytes()
+        for b in self._buses:
+            if b.bus is None:
+                continue
+            for i, msg in zip(b.index, b.messages, strict=True):
+                o = 8 * int(i)
+                msg.data[:] = raw[o:o + 8]
+                self._send(b, msg)
+
+    def _decode_fresh(self, time: float) -> None:
+        idx = np.flatnonzero(self._fresh)
+        if not idx.size:
+            return
+        self._fresh[idx] = False
+        whole = idx.size == self.map.n
+        ranges = self.map.ranges if whole else self.map.ranges.take(idx)
+        r = decode_replies(self._rx[idx], self._rx_len[idx], self.map.formats[idx], ranges)
+        s = self.state
+        self.map.state_to_joint(idx, r.p, r.v, r.t, s.position, s.velocity, s.effort)
+        s.last_update[idx] = time
+        has_status = r.status >= 0
+        if has_status.any():
+            self._status[idx[has_status]] = r.status[has_status]
+        has_temp = np.isfinite(r.temperature)
+        if has_temp.any():
+            self.temperature[idx[has_temp]] = r.temperature[has_temp]
+
+    def _evaluate(self, time: float, report: bool = True) -> list[str]:
+        """Update ``motor_fault`` from silence, states and temperatures; new faults' messages."""
+        s = self.state
+        reason = np.where(time - s.last_update > self._timeout, SILENT, 0)
+        status_bad = (self._is_dm & (self._status >= 0) & (self._status != DAMIAO_ENABLED)) | (
+            self._is_cm & (self._status > 0))
+        reason |= np.where(status_bad, STATUS, 0)
+        was_hot = (self._reason & HOT) != 0
+        limit = self.map.max_temperature - np.where(was_hot, TEMPERATURE_HYSTERESIS_C, 0.0)
+        with np.errstate(invalid="ignore"):
+            hot = self.temperature >= limit
+        reason |= np.where(hot, HOT, 0)
+        if np.array_equal(reason, self._reason):
+            return []
+        changed = np.flatnonzero(reason != self._reason)
+        self._reason = reason
+        new: list[str] = []
+        for i in changed:
+            m = self.motors[i]
+            message = self._fault_message(int(i), int(reason[i]), time)
+            s.motor_fault[i] = bool(reason[i])
+            s.motor_fault_message[i] = message
+            if message:
+                new.append(f"{m.label}: {message}")
+                if report:
+                    self.counters.fault_events += 1
+                    log.error("motor fault: %s: %s", m.label, message)
+            elif report:
+                log.warning("motor %s healthy again", m.label)
+        return new
+
+    def _fault_message(self, i: int, reason: int, time: float) -> str:
+        parts: list[str] = []
+        if reason & SILENT:
+            age = (time - self.state.last_update[i]) * 1000.0
+            parts.append(f"no reply for {age:.0f} ms (reply_timeout_ms "
+                         f"{self.spec.reply_timeout_ms:g})")
+        if reason & STATUS:
+            code = int(self._status[i])
+            name = damiao_state_name(code) if self._is_dm[i] else cubemars_error_name(code)
+            parts.append(f"reports {name}")
+        if reason & HOT:
+            parts.append(f"temperature {self.temperature[i]:.0f} °C, limit "
+                         f"{self.map.max_temperature[i]:g} °C")
+        return "; ".join(parts)
+
+    # --------------------------------------------------------------------- stop
+    def stop(self) -> None:
+        """Exit motor mode on every motor, close the buses (idempotent)."""
+        if not self._opened:
+            return
+        self._running = False
+        self._shutdown()
+
+    def _shutdown(self) -> None:
+        deferred: list[int] = []
+        previous = None
+        in_main = threading.current_thread() is threading.main_thread()
+        if in_main:
+            previous = signal.signal(signal.SIGINT, lambda s, f: deferred.append(s))
+        try:
+            self._exit_motor_mode()
+        finally:
+            for b in self._buses:
+                if b.bus is not None:
+                    try:
+                        b.bus.shutdown()
+                    except Exception:  # closing must go on for the other buses
+                        log.exception("closing %s", b.name)
+                    b.bus = None
+            if self.sim is not None:
+                self.sim.stop()
+            self._opened = False
+            self._restore_signals()
+            atexit.unregister(self.stop)
+            if in_main:
+                signal.signal(signal.SIGINT, previous)
+        if deferred:
+            raise KeyboardInterrupt
+
+    def _exit_motor_mode(self) -> None:
+        if not any(b.bus is not None for b in self._buses):
+            return
+        timeout = self.spec.start_timeout_ms / 1000.0
+        self._replied[:] = False
+        for _ in range(2):
+            self._send_special(Special.EXIT_MOTOR_MODE, ~self._replied)
+            self._collect(time.perf_counter() + timeout)
+            if self._replied.all():
+                break
+        n = self.map.n
+        confirmed = int(self._replied.sum())
+        self.exit_report = f"exit motor mode sent to {n} motors; {confirmed} confirmed"
+        if confirmed < n:
+            silent = [m.label for m in self.motors if not self._replied[m.index]]
+            self.exit_report += f"; no answer from {', '.join(silent)}"
+            log.warning("%s", self.exit_report)
+
+    # ------------------------------------------------------------------ signals
+    def _catch_signals(self) -> None:
+        """Make SIGTERM/SIGHUP raise SystemExit (so ``finally`` runs) while motors are on."""
+        if threading.current_thread() is not threading.main_thread():
+            return
+        for sig in (signal.SIGTERM, signal.SIGHUP):
+            if signal.getsignal(sig) is signal.SIG_DFL:
+                self._signals[sig] = signal.signal(sig, _raise_exit)
+
+    def _restore_signals(self) -> None:
+        if threading.current_thread() is not threading.main_thread():
+            return
+        for sig, handler in self._signals.items():
+            signal.signal(sig, handler)
+        self._signals.clear()
+
+
+def _raise_exit(signum: int, frame: FrameType | None) -> None:
+    raise SystemExit(128 + signum)
+
+
+_now = time.perf_counter
