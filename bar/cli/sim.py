@@ -158,7 +158,12 @@ def run(args: argparse.Namespace) -> int:
     if args.record:
         print(f"recording: {args.record} ({recorder.messages if recorder else 0} messages)")
     if args.summary:
-        Path(args.summary).write_text(json.dumps(summary.as_dict(), indent=2) + "\n")
+        out = Path(args.summary)
+        try:
+            out.parent.mkdir(parents=True, exist_ok=True)
+            out.write_text(json.dumps(summary.as_dict(), indent=2) + "\n")
+        except OSError as exc:
+            raise BarError(f"cannot write the summary {out}: {exc}") from None
         print(f"summary: {args.summary}")
     if args.plot and record_path:
         plot_recording(record_path, args.plot)

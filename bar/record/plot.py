@@ -103,7 +103,11 @@ def plot_recording(
                ncol=min(len(handles), 8), fontsize=8)
     fig.tight_layout(rect=(0, 0, 1, 0.94))
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(out, dpi=110)
+    except OSError as exc:
+        raise PlotError(f"cannot write the plot {out}: {exc}") from None
+    finally:
+        plt.close(fig)
     return out

@@ -16,6 +16,7 @@ from typing import IO, Any
 from mcap.writer import Writer
 
 from bar.msgs import Header, MITCommand
+from bar.record.reader import RecordingError
 from bar.record.schemas import SCHEMA_OF, SCHEMAS, encode
 from bar.runtime.loop import ControlLoop
 
@@ -31,7 +32,11 @@ class McapRecorder:
     def __init__(self, path: str | Path, loop: ControlLoop, rate_hz: float = 100.0) -> None:
         self.path = Path(path)
         self.loop = loop
-        self._stream: IO[bytes] = self.path.open("wb")
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._stream: IO[bytes] = self.path.open("wb")
+        except OSError as exc:
+            raise RecordingError(f"cannot write the recording {self.path}: {exc}") from None
         self._writer = Writer(self._stream)
         self._writer.start(profile="", library="bar")
         self._schemas = {

@@ -185,3 +185,18 @@ def test_a_bad_script_is_a_clear_error() -> None:
     assert result.returncode == 1
     assert "unknown action 'dmap'" in result.stderr
     assert "Traceback" not in result.stderr
+
+
+def test_outputs_go_into_folders_that_do_not_exist_yet(tmp_path: Path) -> None:
+    out = tmp_path / "new" / "folder"
+    result = run_bar("sim", "--quiet", "--duration", "1", "--record", str(out / "r.mcap"),
+                     "--summary", str(out / "s.json"), "--plot", str(out / "p.png"))
+    assert result.returncode == 0, result.stderr
+    assert all((out / name).exists() for name in ("r.mcap", "s.json", "p.png"))
+
+
+def test_an_output_that_cannot_be_written_is_a_clear_error() -> None:
+    result = run_bar("sim", "--quiet", "--duration", "1", "--record", "/proc/bar/r.mcap")
+    assert result.returncode == 1
+    assert "cannot write the recording /proc/bar/r.mcap" in result.stderr
+    assert "Traceback" not in result.stderr
