@@ -400,7 +400,7 @@ class MitCanHardware:
                 new.append(f"{m.label}: {message}")
                 if report:
                     self.counters.fault_events += 1
-                    log.error("motor fault: %s: %s", m.label, message)
+                    log.warning("motor fault: %s: %s", m.label, message)
             elif report:
                 log.warning("motor %s healthy again", m.label)
         return new

@@ -21,8 +21,10 @@ overheat (:meth:`SimulatedMotor.overheat`) or report an error state
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
+import os
 import threading
 import time
 from collections.abc import Mapping, Sequence
@@ -218,6 +220,7 @@ class SimulatedChannel:
             self._bus = None
 
     def _run(self) -> None:
+        _ordinary_thread()
         bus = self._bus
         assert bus is not None
         while not self._stop.is_set():
@@ -360,6 +363,15 @@ class SimulatedChannel:
         self._header = reply_header(self._fmt_codes, self.ids, status, self.temperature,
                                     self.mos_temperature)
         self._dirty = False
+
+
+def _ordinary_thread() -> None:
+    """Simulated motors stand for separate devices: never at the control loop's real-time
+    priority or on its CPU, even when started from a thread that has them."""
+    with contextlib.suppress(AttributeError, OSError):
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    with contextlib.suppress(AttributeError, OSError):
+        os.sched_setaffinity(0, set(range(os.cpu_count() or 1)))
 
 
 class SimulatedMotors:

@@ -1,0 +1,219 @@
+"""``bar run CONFIG``: the stack on the robot, on the wall clock.
+
+Validates the robot file, starts the hardware (entering motor mode on every motor, or
+refusing and naming the silent ones), asks for real-time scheduling and a CPU, and runs
+the control loop at its rate with a :class:`~bar.runtime.pacer.Pacer`. Input comes from
+``--script`` (timed intents, joy presses, faults), ``--keyboard`` (terminal keys) and
+``--gamepad DEV`` (a Linux joystick), and from the trigger services. Every transition,
+refusal, safety change and script action is printed as it happens; at exit (quit,
+``--duration``, Ctrl-C, SIGTERM, or an error) the motors leave motor mode and the loop's
+jitter and overrun report is printed, with the hardware's counters.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from collections.abc import Callable
+from typing import Any
+
+from bar.controllers import StandbyController
+from bar.errors import BarError, ConfigError
+from bar.hardware import SimulatedHardware
+from bar.input import GamepadPublisher, KeyboardIntents
+from bar.input.keyboard import help_line
+from bar.runtime import ControlLoop, WallClock, build_stack
+from bar.runtime.pacer import Pacer, RealtimeReport, request_realtime
+from bar.runtime.script import ScriptRunner, parse_script
+from bar.runtime.stack import Stack, make_hardware
+from bar.runtime.wall import WallClockRun, WallRunResult
+from bar.validation import validate_path
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Register the subcommand."""
+    p = sub.add_parser("run", help="run the stack on the robot, on the wall clock")
+    p.add_argument("config", help="robot file (hardware type mit_can)")
+    p.add_argument("--duration", type=float, metavar="S",
+                   help="stop after S seconds (default: until quit or Ctrl-C)")
+    p.add_argument("--script", metavar="SCRIPT",
+                   help='timed actions from the start, e.g. "1.0:damp,2.0:load,6.5:start_remote"')
+    p.add_argument("--keyboard", action="store_true",
+                   help=f"terminal keys as intents ({help_line()})")
+    p.add_argument("--gamepad", metavar="DEV",
+                   help="Linux joystick to publish on /joy: /dev/input/eventN or auto")
+    p.add_argument("--no-realtime", action="store_true",
+                   help="do not ask for SCHED_FIFO, a CPU or locked memory")
+    p.add_argument("--priority", type=int, default=80, help="SCHED_FIFO priority (default 80)")
+    p.add_argument("--cpu", type=int, help="CPU to pin the loop to (default: the last one)")
+    p.set_defaults(run=run)
+
+
+class _Printer:
+    """After each tick: print what changed (transitions, refusals, safety, script, standby)."""
+
+    def __init__(self, stack: Stack, script: ScriptRunner | None,
+                 say: Callable[[str], None]) -> None:
+        self.stack = stack
+        self.script = script
+        self.say = say
+        self._transitions = 0
+        self._refusals = 0
+        self._results = 0
+        self._status = stack.safety.status
+        controllers = [stack.manager.controller(c.name) for c in stack.manager.list_controllers()]
+        self.standby = next((c for c in controllers if isinstance(c, StandbyController)), None)
+        self._finished = False
+
+    def __call__(self, t: float) -> None:
+        mm = self.stack.mode_manager
+        if self.script is not None and len(self.script.results) != self._results:
+            for r in self.script.results[self._results:]:
+                if r.event.action != "intent":  # intents show as transitions or refusals
+                    self.say(f"{r.t:8.3f} s  script {r.event}: {r.message}")
+            self._results = len(self.script.results)
+        if len(mm.transitions) != self._transitions:
+            for rec in mm.transitions[self._transitions:]:
+                self.say(f"{rec.t:8.3f} s  {rec.source} → {rec.target}  ({rec.event}, "
+                         f"{rec.cause})")
+            self._transitions = len(mm.transitions)
+        if len(mm.refusals) != self._refusals:
+            for when, intent, reason in mm.refusals[self._refusals:]:
+                self.say(f"{when:8.3f} s  {intent} refused: {reason}")
+            self._refusals = len(mm.refusals)
+        status = self.stack.safety.status
+        if status is not self._status and status.ok != self._status.ok:
+            if status.ok:
+                self.say(f"{t:8.3f} s  safety ok")
+            else:
+                self.say(f"{t:8.3f} s  safety fault: {status.message}")
+                hw = self.stack.hardware.state
+                for name, bad, message in zip(self.stack.hardware.joint_names, hw.motor_fault,
+                                              hw.motor_fault_message, strict=False):
+                    if bad and message:
+                        self.say(f"{t:8.3f} s    motor {name}: {message}")
+        self._status = status
+        sb = self.standby
+        if sb is not None:
+            finished = sb.lifecycle_state.value == "active" and sb.is_finished
+            if finished and not self._finished:
+                q = self.stack.hardware.state.position
+                error = float(abs(q - sb.poses[-1]).max())
+                self.say(f"{t:8.3f} s  standby finished; max pose error {error:.4f} rad")
+            self._finished = finished
+
+
+def _say(line: str) -> None:
+    print(line, flush=True)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run until quit, --duration or Ctrl-C; 0 on a clean end, 130 when interrupted."""
+    script = parse_script(args.script) if args.script else []
+    report = validate_path(args.config)
+    if report.loaded is None or report.chart is None:
+        raise ConfigError(report.problems)
+    loaded = report.loaded
+    hardware = make_hardware(loaded)
+    if isinstance(hardware, SimulatedHardware):
+        raise BarError(
+            f"bar run drives hardware on the wall clock, and {args.config} has hardware type "
+            f"{loaded.config.hardware.type}, a simulation: use bar sim (bar sim --realtime to "
+            "pace it), or hardware type mit_can (interface: virtual for simulated motors)"
+        )
+    stack = build_stack(loaded, hardware=hardware, clock=WallClock(), chart=report.chart)
+    loop = ControlLoop(stack)
+    runner = ScriptRunner(script, stack) if script else None
+    if runner is not None:
+        loop.before_update.append(runner)
+    gamepad = GamepadPublisher(stack.bus, args.gamepad, on_event=_say) if args.gamepad else None
+    if gamepad is not None:
+        gamepad.check()  # evdev missing or no such device: an error before any motor moves
+    keyboard = KeyboardIntents(stack.bus, say=_say) if args.keyboard else None
+    if keyboard is not None:
+        keyboard.check()
+    _say(_banner(stack, args.config))
+    result: WallRunResult | None = None
+    realtime: RealtimeReport | None = None
+    code = 0
+    if not args.no_realtime:  # before any motor is enabled: mlockall alone takes a while
+        realtime = request_realtime(args.priority, args.cpu)
+        for line in realtime.lines():
+            _say(line)
+    if not args.verbose:  # each motor fault is printed below; the log would repeat it
+        logging.getLogger("bar.hardware.mit.driver").setLevel(logging.ERROR)
+    try:
+        loop.start()
+        _say(f"{stack.clock.now():8.3f} s  start in {stack.mode_manager.state}: "
+             f"{', '.join(stack.manager.active_controllers())}")
+        if keyboard is not None:
+            keyboard.start()
+            _say(f"keys: {help_line()}")
+        if gamepad is not None:
+            gamepad.start()
+        printer = _Printer(stack, runner, _say)
+        pacer = Pacer(loop.period)
+        try:
+            result = WallClockRun(loop, pacer, args.duration, after_tick=printer).run()
+        except SystemExit as exc:  # SIGTERM or SIGHUP (the driver turns them into this)
+            result = WallRunResult(f"terminated ({exc.code})", pacer.stats())
+            code = exc.code if isinstance(exc.code, int) else 1
+    finally:
+        _shutdown(loop, keyboard, gamepad)
+    assert result is not None
+    for line in _report(stack, result):
+        _say(line)
+    if result.reason.startswith("terminated"):
+        return code
+    return 130 if result.reason == "interrupted" else 0
+
+
+def _banner(stack: Stack, config: str) -> str:
+    hw = stack.hardware
+    spec = stack.loaded.config.hardware
+    where: str = spec.type
+    sim = getattr(hw, "sim", None)
+    buses = getattr(spec, "buses", None)
+    if callable(buses):
+        where += f" ({len(buses())} buses, {len(hw.joint_names)} motors"
+        where += ", simulated motors on virtual buses)" if sim is not None else ")"
+    return (f"bar run: {stack.loaded.robot.name} ({config}) on {where} at "
+            f"{stack.update_rate:g} Hz")
+
+
+def _shutdown(loop: ControlLoop, keyboard: KeyboardIntents | None,
+              gamepad: GamepadPublisher | None) -> None:
+    """Stop inputs, then the loop and the hardware, whatever fails on the way."""
+    for device in (keyboard, gamepad):
+        if device is not None:
+            try:
+                device.stop()
+            except Exception as exc:  # the motors matter more
+                print(f"bar run: stopping {type(device).__name__}: {exc}", file=sys.stderr)
+    try:
+        loop.stop()
+    except Exception as exc:
+        print(f"bar run: stopping the loop: {type(exc).__name__}: {exc}", file=sys.stderr)
+    finally:
+        loop.stack.hardware.stop()  # idempotent: makes sure motor mode is exited
+
+
+def _report(stack: Stack, result: WallRunResult | None) -> list[str]:
+    lines: list[str] = []
+    exit_report = getattr(stack.hardware, "exit_report", "")
+    if exit_report:
+        lines.append(exit_report)
+    sim = getattr(stack.hardware, "sim", None)
+    if sim is not None:
+        lines.append(f"simulated motors still in motor mode: {len(sim.enabled())}")
+    if result is None:
+        return lines
+    lines.append(f"ended: {result.reason} at {stack.clock.now():.3f} s in "
+                 f"{stack.mode_manager.state}")
+    lines += result.stats.lines()
+    counters: Any = getattr(stack.hardware, "counters", None)
+    if counters is not None:
+        lines.append("CAN: " + ", ".join(f"{k.replace('_', ' ')} {v}"
+                                         for k, v in counters.as_dict().items()))
+    return lines
