@@ -108,6 +108,10 @@ def format_summary(summary: SessionSummary) -> str:
         for fb in summary.fallbacks:
             lines.append(f"  {fb['t']:8.3f}  {fb['failed']} → {fb['activated']}: {fb['reason']}")
     lines.append(f"control overruns: {summary.control_overruns}")
+    pacing = summary.extra.get("pacing")
+    if pacing:
+        lines.append(f"period jitter: p50 {pacing['jitter_p50_us']:.0f} µs, "
+                     f"p99 {pacing['jitter_p99_us']:.0f} µs, max {pacing['jitter_max_us']:.0f} µs")
     lines.append(f"final state: {summary.final_state}")
     lines.append(f"sim time {summary.sim_time_s:.3f} s, wall time {summary.wall_time_s:.3f} s, "
                  f"real-time factor {summary.real_time_factor:.1f}× at {summary.update_rate:g} Hz")

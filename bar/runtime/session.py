@@ -19,6 +19,7 @@ import numpy as np
 
 from bar.controllers import StandbyController
 from bar.runtime.loop import ControlLoop
+from bar.runtime.pacer import Pacer
 from bar.runtime.script import ScriptEvent, ScriptRunner
 
 DEFAULT_SCRIPT = "1.0:damp,2.0:load,6.5:start_locomotion,8.5:damp,9.5:quit"
@@ -116,6 +117,9 @@ def run_session(
     wall0 = time.perf_counter()
     next_progress = 0.0
     stop_at: int | None = None
+    pacer = Pacer(period) if realtime else None
+    if pacer is not None:
+        pacer.start()
     try:
         for k in range(ticks):
             if loop.finished or (stop_at is not None and k >= stop_at):
@@ -124,13 +128,8 @@ def run_session(
             if stop_at is None and stop_check is not None and (error := stop_check()):
                 # A few more ticks so the safety monitor reports it and the chart goes soft.
                 stop_at = k + 1 + STOP_GRACE_TICKS
-            if realtime:
-                due = wall0 + (k + 1) * period
-                slack = due - time.perf_counter()
-                if slack > 0:
-                    time.sleep(slack)
-                elif slack < -period:
-                    overruns += 1
+            if pacer is not None and pacer.wait():
+                overruns += 1
             t = stack.clock.now()
             if progress is not None and t >= next_progress:
                 next_progress = t + 0.1
@@ -163,5 +162,6 @@ def run_session(
                     "activated": list(f.activated)} for f in loop.fallbacks],
         interrupted=interrupted,
         error=error,
+        extra={"pacing": pacer.stats().values()} if pacer is not None else {},
         mode_manager_failure=loop.mode_manager_failure,
     )
