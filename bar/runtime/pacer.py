@@ -186,16 +186,22 @@ class Pacer:
             jitter = np.concatenate((self._periods[end - n:], self._periods[:end]))
             work = np.concatenate((self._work[end - n:], self._work[:end]))
         elapsed = self._last_wake - self._t0
-
-        def pct(a: np.ndarray, q: float) -> float:
-            return float(np.percentile(a, q)) if len(a) else 0.0
-
+        j50, j99 = _percentiles(jitter)
+        w50, w99 = _percentiles(work)
         return PacerStats(
             self.period, self._n, elapsed, self._n / elapsed if elapsed > 0 else 0.0,
-            pct(jitter, 50), pct(jitter, 99), self._jitter_max,
-            pct(work, 50), pct(work, 99), self._work_max,
+            float(j50), float(j99), self._jitter_max, float(w50), float(w99), self._work_max,
             self.overruns, self.missed_periods, self.gc_collections,
         )
+
+
+def _percentiles(a: np.ndarray) -> tuple[float, float]:
+    """p50 and p99 by nearest rank (np.percentile imports lazily on first use: slow)."""
+    n = len(a)
+    if n == 0:
+        return 0.0, 0.0
+    s = np.sort(a)
+    return float(s[round(0.50 * (n - 1))]), float(s[round(0.99 * (n - 1))])
 
 
 @dataclass(frozen=True, slots=True)

@@ -62,6 +62,8 @@ class WallClockRun:
         pacer = self.pacer
         next_diagnostics = clock.now() + self.diagnostics_period
         reason = "duration"
+        self.diagnostics(clock.now())  # warm up (numpy's first percentile is slow)
+        self._overruns_seen = 0
         with gc_paused():
             pacer.start()
             try:

@@ -41,7 +41,7 @@ inside of the range) and counts the event.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import IntEnum, StrEnum
 
 import numpy as np
@@ -138,6 +138,17 @@ class Ranges:
     kd_max: F32A
     t_min: F32A
     t_max: F32A
+    lo5: F32A = field(init=False, repr=False, compare=False)
+    """The five minima stacked (5 × motors), for encoding all fields in one go."""
+    hi5: F32A = field(init=False, repr=False, compare=False)
+    span5: F32A = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        lo = np.stack((self.p_min, self.v_min, self.kp_min, self.kd_min, self.t_min))
+        hi = np.stack((self.p_max, self.v_max, self.kp_max, self.kd_max, self.t_max))
+        object.__setattr__(self, "lo5", lo.astype(F32))
+        object.__setattr__(self, "hi5", hi.astype(F32))
+        object.__setattr__(self, "span5", (self.hi5 - self.lo5).astype(F32))
 
     @classmethod
     def symmetric(
@@ -162,13 +173,24 @@ class Ranges:
 
     def take(self, index: NDArray[np.intp]) -> Ranges:
         """The ranges of the motors at ``index``."""
-        return Ranges(*(getattr(self, f)[index] for f in self.__dataclass_fields__))
+        return Ranges(*(getattr(self, f)[index] for f in _RANGE_FIELDS))
 
     def count(self, field: str) -> NDArray[np.float64]:
         """The size of one count of ``field`` ('p', 'v', 'kp', 'kd', 't'), per motor."""
         lo = getattr(self, f"{field}_min").astype(np.float64)
         hi = getattr(self, f"{field}_max").astype(np.float64)
         return (hi - lo) / float(MAX16 if field == "p" else MAX12)
+
+
+_RANGE_FIELDS = ("p_min", "p_max", "v_min", "v_max", "kp_min", "kp_max", "kd_min", "kd_max",
+                 "t_min", "t_max")
+_SCALE5 = np.array([[MAX16], [MAX12], [MAX12], [MAX12], [MAX12]], dtype=F32)
+_SCALE3 = np.array([[MAX16], [MAX12], [MAX12]], dtype=F32)
+_PVT = np.array([0, 1, 4])
+_U8, _U12, _U16, _U24, _U28, _U36, _U40, _U48, _U56 = (
+    np.uint64(b) for b in (8, 12, 16, 24, 28, 36, 40, 48, 56))
+_M8, _M12, _M16 = np.uint64(0xFF), np.uint64(0xFFF), np.uint64(0xFFFF)
+_M16_12 = np.array([[0xFFFF], [0xFFF], [0xFFF]], dtype=np.uint64)
 
 
 def float_to_uint(x: NDArray[np.floating], lo: F32A, hi: F32A, bits: int) -> NDArray[np.int64]:
@@ -205,14 +227,20 @@ def command_counts(
     t: NDArray[np.floating],
     r: Ranges,
 ) -> Counts:
-    """The raw counts of each field, before the special-frame rule."""
-    return Counts(
-        float_to_uint(p, r.p_min, r.p_max, 16),
-        float_to_uint(v, r.v_min, r.v_max, 12),
-        float_to_uint(kp, r.kp_min, r.kp_max, 12),
-        float_to_uint(kd, r.kd_min, r.kd_max, 12),
-        float_to_uint(t, r.t_min, r.t_max, 12),
-    )
+    """The raw counts of each field, before the special-frame rule.
+
+    All five fields in one set of float32 operations, element by element the same as
+    :func:`float_to_uint` on each.
+    """
+    x = np.stack((p, v, kp, kd, t)).astype(F32)
+    lo, hi = r.lo5, r.hi5
+    np.fmax(x, lo, out=x)
+    np.fmin(x, hi, out=x)
+    x -= lo
+    x *= _SCALE5
+    x /= r.span5
+    c = x.astype(np.int64)
+    return Counts(c[0], c[1], c[2], c[3], c[4])
 
 
 def avoid_special(c: Counts) -> int:
@@ -232,15 +260,13 @@ def avoid_special(c: Counts) -> int:
 
 
 def pack_commands(c: Counts, out: U8) -> U8:
-    """Pack counts into ``out`` (motors × 8 bytes)."""
-    out[:, 0] = c.p >> 8
-    out[:, 1] = c.p & 0xFF
-    out[:, 2] = c.v >> 4
-    out[:, 3] = ((c.v & 0xF) << 4) | (c.kp >> 8)
-    out[:, 4] = c.kp & 0xFF
-    out[:, 5] = c.kd >> 4
-    out[:, 6] = ((c.kd & 0xF) << 4) | (c.t >> 8)
-    out[:, 7] = c.t & 0xFF
+    """Pack counts into ``out`` (motors × 8 bytes, C-contiguous): one big-endian word each."""
+    word = c.p.astype(np.uint64) << _U48
+    word |= c.v.astype(np.uint64) << _U36
+    word |= c.kp.astype(np.uint64) << _U24
+    word |= c.kd.astype(np.uint64) << _U12
+    word |= c.t.astype(np.uint64)
+    out.view(">u8")[:, 0] = word
     return out
 
 
@@ -261,15 +287,20 @@ def encode_commands(
     return pack_commands(c, out), moved
 
 
+def _words(frames: U8) -> NDArray[np.uint64]:
+    """Each 8-byte row as one big-endian unsigned word."""
+    return np.ascontiguousarray(frames, dtype=np.uint8).view(">u8")[:, 0].astype(np.uint64)
+
+
 def unpack_command_counts(frames: U8) -> Counts:
     """The fields of command frames (motors × 8 bytes) as counts."""
-    f = frames.astype(np.int64)
+    w = _words(frames)
     return Counts(
-        (f[:, 0] << 8) | f[:, 1],
-        (f[:, 2] << 4) | (f[:, 3] >> 4),
-        ((f[:, 3] & 0xF) << 8) | f[:, 4],
-        (f[:, 5] << 4) | (f[:, 6] >> 4),
-        ((f[:, 6] & 0xF) << 8) | f[:, 7],
+        (w >> _U48).astype(np.int64),
+        ((w >> _U36) & _M12).astype(np.int64),
+        ((w >> _U24) & _M12).astype(np.int64),
+        ((w >> _U12) & _M12).astype(np.int64),
+        (w & _M12).astype(np.int64),
     )
 
 
@@ -287,13 +318,11 @@ class Commands:
 def decode_commands(frames: U8, r: Ranges) -> Commands:
     """What a motor reads from command frames (the firmware's ``unpack_cmd``)."""
     c = unpack_command_counts(frames)
-    return Commands(
-        uint_to_float(c.p, r.p_min, r.p_max, 16),
-        uint_to_float(c.v, r.v_min, r.v_max, 12),
-        uint_to_float(c.kp, r.kp_min, r.kp_max, 12),
-        uint_to_float(c.kd, r.kd_min, r.kd_max, 12),
-        uint_to_float(c.t, r.t_min, r.t_max, 12),
-    )
+    x = np.stack((c.p, c.v, c.kp, c.kd, c.t)).astype(F32)
+    x *= r.span5
+    x /= _SCALE5
+    x += r.lo5
+    return Commands(x[0], x[1], x[2], x[3], x[4])
 
 
 @dataclass(frozen=True, slots=True)
@@ -316,12 +345,13 @@ class Replies:
 
 
 def reply_counts(frames: U8) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
-    """Position, velocity and torque counts of reply frames (rows of ≥ 6 bytes)."""
-    f = frames.astype(np.int64)
+    """Position, velocity and torque counts of reply frames (rows of 8 bytes, a 6-byte
+    reply padded)."""
+    w = _words(frames)
     return (
-        (f[:, 1] << 8) | f[:, 2],
-        (f[:, 3] << 4) | (f[:, 4] >> 4),
-        ((f[:, 4] & 0xF) << 8) | f[:, 5],
+        ((w >> _U40) & _M16).astype(np.int64),
+        ((w >> _U28) & _M12).astype(np.int64),
+        ((w >> _U16) & _M12).astype(np.int64),
     )
 
 
@@ -332,30 +362,30 @@ def decode_replies(
     r: Ranges,
 ) -> Replies:
     """Decode reply rows (k × 8 bytes, ``lengths`` 6 or 8, ``formats`` :data:`FORMAT_CODES`)."""
-    p_c, v_c, t_c = reply_counts(frames)
-    n = len(frames)
-    status = np.full(n, -1, dtype=np.int64)
-    temperature = np.full(n, np.nan)
-    mos = np.full(n, np.nan)
+    w = _words(frames)
+    x = np.stack((w >> _U40, w >> _U28, w >> _U16))
+    x &= _M16_12
+    x = x.astype(F32)
+    n = len(w)
     long = lengths >= FRAME_BYTES
     dm = long & (formats == FORMAT_CODES[ReplyFormat.DAMIAO])
     cm = long & (formats == FORMAT_CODES[ReplyFormat.CUBEMARS])
-    if dm.any():
-        status[dm] = frames[dm, 0] >> 4
-        mos[dm] = frames[dm, 6]
-        temperature[dm] = frames[dm, 7]
-    if cm.any():
-        status[cm] = frames[cm, 7]
-        temperature[cm] = frames[cm, 6].astype(np.int8)  # signed: −20…127 °C
-    return Replies(
-        frames[:, 0].astype(np.int64),
-        uint_to_float(p_c, r.p_min, r.p_max, 16),
-        uint_to_float(v_c, r.v_min, r.v_max, 12),
-        uint_to_float(t_c, r.t_min, r.t_max, 12),
-        status,
-        temperature,
-        mos,
-    )
+    id_byte = (w >> _U56).astype(np.int64)
+    b6 = ((w >> _U8) & _M8).astype(np.int64)
+    b7 = (w & _M8).astype(np.int64)
+    if dm.any() or cm.any():
+        status = np.where(dm, id_byte >> 4, np.where(cm, b7, -1))
+        temperature = np.where(dm, b7, np.where(cm, (b6 ^ 0x80) - 0x80, np.nan))  # CubeMars: signed
+        mos = np.where(dm, b6, np.nan)
+    else:
+        status = np.full(n, -1, dtype=np.int64)
+        temperature = np.full(n, np.nan)
+        mos = temperature.copy()
+    x *= r.span5[_PVT]
+    x /= _SCALE3
+    x += r.lo5[_PVT]
+    return Replies(id_byte, x[0], x[1], x[2], status, temperature.astype(np.float64),
+                   mos.astype(np.float64))
 
 
 FORMAT_CODES: dict[ReplyFormat, int] = {

@@ -8,8 +8,10 @@ the motor's form (6-byte Mini Cheetah, 8-byte Damiao with state and temperatures
 CubeMars with temperature and error code). Frames for other ids are ignored, as on a real
 bus.
 
-Between frames each motor is a rotor, ``I q'' = tau − b q'``, integrated with
-semi-implicit Euler in steps of at most ``substep_s`` over the wall time that passed,
+Between frames each motor is a rotor, ``I q'' = tau − b q' − c sign(q')`` (viscous and dry
+friction; dry friction only slows a motion, so a joint at rest stays at rest under less
+than ``c``), integrated with semi-implicit Euler in steps of at most ``substep_s`` over the
+wall time that passed,
 with ``tau`` from the MIT law (:func:`bar.hardware.mit_law.mit_torque`) of the latched
 command, clipped to the model's torque range; a motor out of motor mode or in an error
 state produces no torque.
@@ -63,6 +65,11 @@ class SimulationSpec(BaseModel):
 
     inertia: float = Field(default=0.05, gt=0, description="Load inertia per motor, kg m².")
     friction: float = Field(default=0.1, ge=0, description="Viscous friction, N m s/rad.")
+    coulomb_friction: float = Field(
+        default=0.2, ge=0,
+        description="Dry friction, N m: holds a joint still against small torques (e.g. the "
+        "half count a zero-torque command decodes to, 0.05 N m on ±200 N m).",
+    )
     substep_s: float = Field(default=0.001, gt=0, le=0.01,
                              description="Largest integration step, s.")
     ambient_temperature_c: float = Field(default=30.0, description="Temperature at start, °C.")
@@ -254,6 +261,7 @@ class SimulatedChannel:
         live = self.enabled & (self.error == 0)
         np.multiply(self.cmd, live[:, None], out=self._active)
         inertia, friction = self.spec.inertia, self.spec.friction
+        stick = self.spec.coulomb_friction * h / inertia  # velocity dry friction removes
         for _ in range(steps):
             mit_torque(self._active, self.q, self.dq, self.torque_limit, self.tau,
                        self._scratch)
@@ -261,6 +269,8 @@ class SimulatedChannel:
             self._accel += self.tau
             self._accel *= h / inertia
             self.dq += self._accel
+            if stick:  # dry friction slows, and never reverses, the motion
+                np.copysign(np.maximum(np.abs(self.dq) - stick, 0.0), self.dq, out=self.dq)
             self.q += self.dq * h
 
     def check_trip(self, row: int) -> None:
