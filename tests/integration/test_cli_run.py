@@ -63,7 +63,12 @@ def test_the_operators_session_on_simulated_motors() -> None:
     assert "real-time scheduling: " in out and "CPU affinity: " in out
 
 
-def test_ctrl_c_exits_motor_mode_and_reports() -> None:
+@pytest.mark.parametrize(("sig", "code", "reason"), [
+    (signal.SIGINT, 130, "ended: interrupted"),
+    (signal.SIGTERM, 143, "ended: terminated (143)"),
+])
+def test_ctrl_c_or_sigterm_exits_motor_mode_and_reports(sig: int, code: int,
+                                                       reason: str) -> None:
     proc = subprocess.Popen([*BAR, "run", str(CONFIG), "--no-realtime"], cwd=ROOT, text=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             env=os.environ | {"PYTHONPATH": str(ROOT)})
@@ -74,13 +79,14 @@ def test_ctrl_c_exits_motor_mode_and_reports() -> None:
         if "start in zero_torque" in line:
             break
     time.sleep(0.5)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(sig)
     out, err = proc.communicate(timeout=30)
     out = "".join(lines) + out
-    assert proc.returncode == 130, out + err
+    assert proc.returncode == code, out + err
     assert "exit motor mode sent to 23 motors; 23 confirmed" in out
     assert "simulated motors still in motor mode: 0" in out
-    assert "ended: interrupted" in out and "period jitter" in out
+    assert reason in out and "period jitter" in out
+    assert "Traceback" not in err
 
 
 def test_bar_run_refuses_a_simulation_and_bad_input_plainly(tmp_path: Path) -> None:
