@@ -156,14 +156,19 @@ def test_publishes_steadily_stops_when_unplugged_and_reopens(socket: Socket) -> 
     assert socket.opened[0].closed
 
 
-def test_without_evdev_the_message_says_how_to_install_it() -> None:
+def test_opening_a_pad_that_cannot_be_opened_says_why() -> None:
     try:
-        import evdev  # noqa: F401
+        import evdev
     except ImportError:
         with pytest.raises(GamepadUnavailable, match=r"pip install 'bar\[gamepad\]'"):
             open_evdev("auto")
-    else:
-        pytest.skip("evdev is installed here")
+        return
+    if evdev.list_devices():
+        pytest.skip("this machine has input devices; not opening them in a test")
+    with pytest.raises(GamepadUnavailable, match="no gamepad found"):
+        open_evdev("auto")
+    with pytest.raises(GamepadUnavailable, match="cannot open gamepad /dev/input/event99"):
+        open_evdev("/dev/input/event99")
 
 
 def test_a_lost_gamepad_drops_a_stiff_robot_to_damping(socket: Socket) -> None:
