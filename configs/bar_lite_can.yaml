@@ -42,6 +42,8 @@ hardware:
   # 8,000, so at most ~7 motors per bus: four buses of 5-6 motors each (60-75 % load).
   reply_timeout_ms: 30     # a motor silent this long is a fault (15 control periods)
   reply_window_ms: 1.0     # each tick waits at most this long for its replies
+  simulation:
+    can_timeout_ms: 200    # the simulated firmware's CAN watchdog; set the real motors' too
   # Hip and knee: DM10010L (±200 N m, ±25 rad/s). Hip yaw and waist: AK10-9 behind a 1.5:1
   # belt (joint ±97 N m, ±33 rad/s). Ankles: DM8009. Shoulders and elbows: AK70-10
   # (±25 N m). Wrists: DM8006. Damiao reply (master) ids are can_id + 0x10 (the default);

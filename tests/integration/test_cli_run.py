@@ -146,9 +146,10 @@ def test_a_motor_going_silent_mid_run_drops_the_robot_to_damping() -> None:
     assert "left_knee" in fault[0].cause
     assert mm.state == "finished"
     assert hw.state.motor_fault_message[3].startswith("no reply for")
-    # A silent motor cannot be told to leave motor mode; every other one was, and the report
-    # says which did not answer.
-    assert hw.sim.enabled() == ["left_knee"]
+    # A silent motor cannot be told to leave motor mode (its own CAN watchdog makes it go
+    # limp once it has heard nothing for can_timeout_ms); every other one was, and the
+    # report says which did not answer.
+    assert set(hw.sim.enabled()) <= {"left_knee"}
     assert "22 confirmed; no answer from left_knee" in hw.exit_report
 
 

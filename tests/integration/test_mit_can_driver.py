@@ -238,3 +238,22 @@ def test_an_exception_or_a_signal_anywhere_still_exits_motor_mode(how: str) -> N
     out, err = proc.communicate(timeout=20)
     assert "enabled at exit: []" in out, out + err
     assert proc.returncode != 0
+
+
+def test_the_firmware_watchdog_when_the_master_goes_quiet() -> None:
+    h = make(simulation={"can_timeout_ms": 50.0})
+    h.start()
+    try:
+        assert h.sim is not None
+        tick = Ticker(h)
+        assert tick.until(pd(0.2), lambda: bool(np.allclose(h.state.position, 0.2, atol=0.05)))
+        time.sleep(0.3)  # the master stops talking: every motor's watchdog runs out
+        assert h.sim.motor("j2").last_command[2] == 0.0  # Mini Cheetah: zero command, limp
+        assert not h.sim.motor("j0").enabled  # Damiao: out of motor mode, state D
+        msgs = h.state.motor_fault_message
+        # At once every motor was silent too long; then their replies say what happened.
+        assert tick.until(pd(0.2), lambda: msgs[0] == msgs[3] == "reports communication lost"
+                          and not h.state.motor_fault[[1, 2]].any())
+        assert h.sim.motor("j2").last_command[2] == pytest.approx(30.0 / 4, rel=0.01)
+    finally:
+        h.stop()

@@ -55,6 +55,7 @@ from bar.hardware.mit_law import mit_torque
 log = logging.getLogger(__name__)
 
 DAMIAO_ROTOR_OVERTEMP = 0xC
+DAMIAO_COMM_LOST = 0xD
 CUBEMARS_OVERTEMP = 1
 
 
@@ -73,6 +74,12 @@ class SimulationSpec(BaseModel):
     substep_s: float = Field(default=0.001, gt=0, le=0.01,
                              description="Largest integration step, s.")
     ambient_temperature_c: float = Field(default=30.0, description="Temperature at start, °C.")
+    can_timeout_ms: float | None = Field(
+        default=None, gt=0,
+        description="The firmware's CAN watchdog (off by default, as shipped): a motor in "
+        "motor mode that hears nothing for this long goes limp (Damiao: state D, "
+        "communication lost, and out of motor mode; the others: zero command).",
+    )
     trip_temperature_c: float = Field(
         default=100.0, gt=0,
         description="The firmware's own over-temperature protection, °C (Damiao state C, "
@@ -202,6 +209,8 @@ class SimulatedChannel:
         self._scratch = np.zeros(k)
         self._accel = np.zeros(k)
         self._last = time.perf_counter()
+        self._heard = np.full(k, self._last)
+        self._timeout = None if spec.can_timeout_ms is None else spec.can_timeout_ms / 1000.0
         self._stop = threading.Event()
         self._bus: can.BusABC | None = None
         self._thread: threading.Thread | None = None
@@ -254,6 +263,8 @@ class SimulatedChannel:
         """Integrate from the last step to ``now`` (wall clock) under the latched commands."""
         dt = min(now - self._last, 0.05)
         self._last = now
+        if self._timeout is not None:
+            self._watchdog(now)
         if dt <= 0.0:
             return
         steps = max(1, math.ceil(dt / self.spec.substep_s))
@@ -272,6 +283,16 @@ class SimulatedChannel:
             if stick:  # dry friction slows, and never reverses, the motion
                 np.copysign(np.maximum(np.abs(self.dq) - stick, 0.0), self.dq, out=self.dq)
             self.q += self.dq * h
+
+    def _watchdog(self, now: float) -> None:
+        assert self._timeout is not None
+        lost = self.enabled & (now - self._heard > self._timeout)
+        for row in np.flatnonzero(lost):
+            self.cmd[row] = 0.0
+            if self.fmt[row] is ReplyFormat.DAMIAO:
+                self.error[row] = DAMIAO_COMM_LOST
+                self.enabled[row] = False
+                self._dirty = True
 
     def check_trip(self, row: int) -> None:
         """The firmware's over-temperature protection."""
@@ -300,6 +321,7 @@ class SimulatedChannel:
             if motor.silent:
                 continue
             self.frames += 1
+            self._heard[row] = self._last
             data = bytes(msg.data)
             if len(data) != FRAME_BYTES:
                 continue  # the firmware drops frames of the wrong length
