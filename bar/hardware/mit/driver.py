@@ -44,27 +44,14 @@ from bar.control.limits import JointLimits
 from bar.errors import HardwareError
 from bar.hardware.base import HardwareState
 from bar.hardware.mit.canbus import drain, open_bus
-from bar.hardware.mit.codec import (
-    DAMIAO_ENABLED,
-    FORMAT_CODES,
-    ReplyFormat,
-    Special,
-    cubemars_error_name,
-    damiao_state_name,
-    decode_replies,
-    encode_commands,
-    special_frame,
-)
+from bar.hardware.mit.codec import Special, decode_replies, encode_commands, special_frame
+from bar.hardware.mit.faults import MotorFaults
 from bar.hardware.mit.mapping import Motor, MotorMap
 from bar.hardware.mit.sim_motors import SimulatedMotors
 from bar.hardware.mit.spec import MitCanHardwareSpec
 
 log = logging.getLogger(__name__)
 
-TEMPERATURE_HYSTERESIS_C = 5.0
-SILENT, STATUS, HOT = 1, 2, 4
-_DM = FORMAT_CODES[ReplyFormat.DAMIAO]
-_CM = FORMAT_CODES[ReplyFormat.CUBEMARS]
 
 
 @dataclass
@@ -141,13 +128,10 @@ class MitCanHardware:
         self._replied = np.zeros(n, dtype=bool)
         self._frames = np.zeros((n, 8), dtype=np.uint8)
         self._zero_cmd = np.zeros((n, 5))
-        self._status = np.full(n, -1, dtype=np.int64)
-        self.temperature = np.full(n, np.nan)
+        self.faults = MotorFaults(motors, self.map, spec.reply_timeout_ms)
+        """Each motor's last status and temperature, and why it is faulted."""
+        self.temperature = self.faults.temperature
         """Last reported temperature of each motor (°C; NaN: its form reports none)."""
-        self._reason = np.zeros(n, dtype=np.int64)
-        self._is_dm = self.map.formats == _DM
-        self._is_cm = self.map.formats == _CM
-        self._timeout = spec.reply_timeout_ms / 1000.0
         self._window = spec.reply_window_ms / 1000.0
         self._send_timeout = spec.send_timeout_ms / 1000.0
         self._running = False
@@ -312,7 +296,7 @@ class MitCanHardware:
                 "(bar can scan lists the ids that answer)"
             )
         self._decode_fresh(0.0)
-        bad = self._evaluate(0.0, report=False)
+        bad = self.faults.evaluate(0.0, self.state, report=False)
         if bad:
             raise HardwareError("refusing to start: " + "; ".join(bad))
         self._replied[:] = False
@@ -327,7 +311,8 @@ class MitCanHardware:
         late = self._drain_all()
         self.counters.late_replies += late
         self._decode_fresh(time)
-        self._evaluate(time)
+        self.faults.evaluate(time, self.state)
+        self.counters.fault_events = self.faults.events
 
     def write(self, commands: NDArray[np.float64], time: float) -> None:
         """Send every command, then collect replies until the window closes."""
@@ -367,58 +352,7 @@ class MitCanHardware:
         s = self.state
         self.map.state_to_joint(idx, r.p, r.v, r.t, s.position, s.velocity, s.effort)
         s.last_update[idx] = time
-        has_status = r.status >= 0
-        if has_status.any():
-            self._status[idx[has_status]] = r.status[has_status]
-        has_temp = np.isfinite(r.temperature)
-        if has_temp.any():
-            self.temperature[idx[has_temp]] = r.temperature[has_temp]
-
-    def _evaluate(self, time: float, report: bool = True) -> list[str]:
-        """Update ``motor_fault`` from silence, states and temperatures; new faults' messages."""
-        s = self.state
-        reason = np.where(time - s.last_update > self._timeout, SILENT, 0)
-        status_bad = (self._is_dm & (self._status >= 0) & (self._status != DAMIAO_ENABLED)) | (
-            self._is_cm & (self._status > 0))
-        reason |= np.where(status_bad, STATUS, 0)
-        was_hot = (self._reason & HOT) != 0
-        limit = self.map.max_temperature - np.where(was_hot, TEMPERATURE_HYSTERESIS_C, 0.0)
-        with np.errstate(invalid="ignore"):
-            hot = self.temperature >= limit
-        reason |= np.where(hot, HOT, 0)
-        if np.array_equal(reason, self._reason):
-            return []
-        changed = np.flatnonzero(reason != self._reason)
-        self._reason = reason
-        new: list[str] = []
-        for i in changed:
-            m = self.motors[i]
-            message = self._fault_message(int(i), int(reason[i]), time)
-            s.motor_fault[i] = bool(reason[i])
-            s.motor_fault_message[i] = message
-            if message:
-                new.append(f"{m.label}: {message}")
-                if report:
-                    self.counters.fault_events += 1
-                    log.warning("motor fault: %s: %s", m.label, message)
-            elif report:
-                log.warning("motor %s healthy again", m.label)
-        return new
-
-    def _fault_message(self, i: int, reason: int, time: float) -> str:
-        parts: list[str] = []
-        if reason & SILENT:
-            age = (time - self.state.last_update[i]) * 1000.0
-            parts.append(f"no reply for {age:.0f} ms (reply_timeout_ms "
-                         f"{self.spec.reply_timeout_ms:g})")
-        if reason & STATUS:
-            code = int(self._status[i])
-            name = damiao_state_name(code) if self._is_dm[i] else cubemars_error_name(code)
-            parts.append(f"reports {name}")
-        if reason & HOT:
-            parts.append(f"temperature {self.temperature[i]:.0f} °C, limit "
-                         f"{self.map.max_temperature[i]:g} °C")
-        return "; ".join(parts)
+        self.faults.take(idx, r)
 
     # --------------------------------------------------------------------- stop
     def stop(self) -> None:
@@ -449,8 +383,9 @@ class MitCanHardware:
             self._opened = False
             self._restore_signals()
             atexit.unregister(self.stop)
-            if in_main:
-                signal.signal(signal.SIGINT, previous)
+            if in_main:  # None: the handler was not set from Python; Python's default then
+                signal.signal(signal.SIGINT,
+                              previous if previous is not None else signal.default_int_handler)
         if deferred:
             raise KeyboardInterrupt
 
