@@ -5,6 +5,7 @@
 * :mod:`~bar.hardware.mit.mapping` — joint ↔ motor conversion and the motor table's entries;
 * :mod:`~bar.hardware.mit.spec` — the ``hardware: {type: mit_can}`` section and its checks;
 * :mod:`~bar.hardware.mit.driver` — the driver (start, read, write, stop);
+* :mod:`~bar.hardware.mit.faults` — which motors are faulted and why;
 * :mod:`~bar.hardware.mit.sim_motors` — simulated motors on python-can's ``virtual`` bus;
 * :mod:`~bar.hardware.mit.canbus` — opening buses with plain errors, scanning for ids.
 """
