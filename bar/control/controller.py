@@ -14,6 +14,7 @@ import logging
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
@@ -51,6 +52,8 @@ class ControllerContext:
     update_rate: float
     """Control loop rate, Hz."""
     robot_joints: tuple[str, ...]
+    base_dir: Path | None = None
+    """The robot file's directory: controller files (policies) are relative to it."""
 
     def topic(self, name: str) -> str:
         """Resolve ``~/x`` to ``/<controller name>/x`` (the node's private namespace)."""

@@ -13,6 +13,7 @@ import enum
 import logging
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -122,8 +123,11 @@ class ControllerManager:
         bus: Bus,
         now: Callable[[], float],
         registry: ControllerRegistry,
+        base_dir: Path | None = None,
     ) -> None:
         self.table = InterfaceTable([j.name for j in joints])
+        self.base_dir = base_dir
+        """Where controllers' relative file paths start (the robot file's directory)."""
         self.limiter = CommandLimiter(joints)
         self.update_rate = float(update_rate)
         self.bus = bus
@@ -172,6 +176,7 @@ class ControllerManager:
             now=self.now,
             update_rate=self.update_rate,
             robot_joints=self.table.joint_names,
+            base_dir=self.base_dir,
         )
         try:
             controller = cls(validated, context)

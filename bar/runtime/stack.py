@@ -72,7 +72,7 @@ def build_stack(
     cm_spec = loaded.config.controller_manager
     manager = ControllerManager(
         loaded.robot.joint_limits(), cm_spec.update_rate, bus, clock.now,
-        registry or default_registry(),
+        registry or default_registry(), base_dir=loaded.path.parent,
     )
     for name, spec in cm_spec.controllers.items():
         manager.load_controller(name, spec.type, loaded.params[name], spec.fallback_controllers)

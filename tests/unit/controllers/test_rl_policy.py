@@ -128,8 +128,19 @@ def test_policy_is_reset_on_every_activation(rig: Rig) -> None:
     assert controller.policy.resets == 3
 
 
-def test_positive_dims_without_an_onnx_policy_fail_to_configure(rig: Rig) -> None:
-    rig.manager.load_controller(NAME, TYPE, rl_params(observation_dim=10, action_dim=N))
+def test_positive_dims_without_an_onnx_policy_are_refused_at_load(rig: Rig) -> None:
+    with pytest.raises(ControllerLoadError, match="need a policy"):
+        rig.manager.load_controller(NAME, TYPE, rl_params(observation_dim=10, action_dim=N))
+
+
+def test_a_policy_with_zero_dims_is_refused(rig: Rig) -> None:
+    with pytest.raises(ValidationError, match="observation_dim and action_dim are 0"):
+        RLPolicyParams.model_validate(rl_params(policy="walk.onnx"))
+
+
+def test_a_missing_policy_file_fails_to_configure(rig: Rig) -> None:
+    rig.manager.load_controller(
+        NAME, TYPE, rl_params(observation_dim=10, action_dim=N, policy="/nonexistent/walk.onnx"))
     assert rig.manager.configure_controller(NAME) is ReturnType.ERROR
     assert rig.manager.switch_controller(activate=[NAME]).ok is False
 
@@ -176,8 +187,9 @@ def test_params_names_types_and_defaults_match_the_seed() -> None:
     assert fields["imu_topic"].default == "/imu/data"
     assert set(fields) == {
         "joints", "default_joint_position", "action_scale", "stiffness", "damping",
-        "observation_dim", "action_dim", "imu_topic",
+        "observation_dim", "action_dim", "imu_topic", "policy", "inputs",
     }
+    assert fields["policy"].default is None  # bar additions are optional
 
 
 @pytest.mark.parametrize("action_dim", [1, N - 1, N + 1])
@@ -189,7 +201,8 @@ def test_params_reject_an_action_dim_that_is_neither_zero_nor_the_joint_count(
 
 
 def test_params_accept_action_dim_equal_to_the_joint_count() -> None:
-    params = RLPolicyParams.model_validate(rl_params(observation_dim=30, action_dim=N))
+    params = RLPolicyParams.model_validate(
+        rl_params(observation_dim=30, action_dim=N, policy="walk.onnx"))
     assert params.action_dim == N
 
 
