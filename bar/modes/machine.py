@@ -167,10 +167,14 @@ class ModeChart:
         self.model = ChartModel(chart, switch)
         self.machine_class = build_machine_class(chart)
         self.machine = self.machine_class(model=self.model)
+        self._state = self._read_state()
 
     @property
     def state(self) -> str:
-        """The current atomic state."""
+        """The current atomic state (cached: the machine moves only inside :meth:`send`)."""
+        return self._state
+
+    def _read_state(self) -> str:
         leaves = [s for s in self.machine.configuration_values if s in self.chart.states
                   and not self.chart.states[s].is_compound]
         return str(leaves[-1]) if leaves else str(next(iter(self.machine.configuration_values)))
@@ -220,6 +224,8 @@ class ModeChart:
             self.machine.send(event)
         except SwitchRefused as exc:
             return Outcome(event, False, before, before, str(exc))
+        finally:
+            self._state = self._read_state()
         after = self.state
         error = repr(self.model.errors[-1]) if len(self.model.errors) > errors else ""
         if after == before:

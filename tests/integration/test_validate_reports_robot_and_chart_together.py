@@ -12,7 +12,8 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_a_broken_robot_file_still_gets_its_chart_checked(tmp_path: Path) -> None:
     robot = (ROOT / "configs/bar_lite.yaml").read_text()
     robot = robot.replace("pose_segment_1: [0, 0, 0, 0, 0, 0,", "pose_segment_1: [0, 0, 0, 0, 0,")
-    robot = robot.replace("model: models/bar_lite.xml", f"model: {ROOT}/configs/models/bar_lite.xml")
+    model = f"model: {ROOT}/configs/models/bar_lite.xml"
+    robot = robot.replace("model: models/bar_lite.xml", model)
     robot = robot.replace("hardware:", "mode_manager:\n  statechart: chart.yaml\n\nhardware:", 1)
     (tmp_path / "robot.yaml").write_text(robot)
     chart = (ROOT / "statecharts/mode_manager.yaml").read_text().replace(
