@@ -55,6 +55,20 @@ def chart_path(loaded: LoadedConfig) -> Path:
     return loaded.path.parent / loaded.config.mode_manager.statechart
 
 
+def _check_policies(checker: Checker, loaded: LoadedConfig) -> None:
+    """ONNX policies against their controllers, the robot and the control rate."""
+    from bar.controllers.rl_policy import RLPolicyParams, onnx_problems
+    from bar.policy.runner import runner_problems
+
+    rate = loaded.config.controller_manager.update_rate
+    for name, params in loaded.params.items():
+        if isinstance(params, RLPolicyParams) and params.policy:
+            for key, message in onnx_problems(params, loaded.path.parent, rate, name):
+                checker.add(("controller_manager", "controllers", name, "params", key), message)
+    for key, message in runner_problems(loaded):
+        checker.add(("policy_runner", key), message)
+
+
 def _is_chart_file(path: Path) -> bool:
     try:
         data, _ = load_yaml(path)
@@ -137,6 +151,7 @@ def validate_path(path: str | Path) -> Report:
             loaded.config.controller_manager.update_rate,
         ):
             checker.add(("hardware", key), message)
+    _check_policies(checker, loaded)
     report.problems += checker.problems
     cpath = chart_path(loaded)
     try:

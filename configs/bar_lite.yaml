@@ -82,8 +82,12 @@ controller_manager:
         action_scale: [0.25, 0.25, 0.25, 0.25, 0.25, 0.25,  0.25, 0.25, 0.25, 0.25, 0.25, 0.25,  0.25,  0.25, 0.25, 0.25, 0.25, 0.25,  0.25, 0.25, 0.25, 0.25, 0.25]
         stiffness: [100, 100, 80, 120, 40, 40,  100, 100, 80, 120, 40, 40,  100,  80, 60, 40, 50, 15,  80, 60, 40, 50, 15]
         damping:   [4, 4, 3, 5, 2, 2,           4, 4, 3, 5, 2, 2,           4,    2, 2, 1.5, 1.5, 0.5,  2, 2, 1.5, 1.5, 0.5]
-        observation_dim: 0   # 0 → ConstantHoldPolicy: hold default_joint_position
-        action_dim: 0
+        # The demo policy (configs/policies/demo_arm_swing.onnx, built by
+        # scripts/build_demo_policy.py; NOT learned): swings the arms. Set both dims to 0
+        # and drop `policy` for the seed's ConstantHoldPolicy (hold default_joint_position).
+        policy: policies/demo_arm_swing.onnx
+        observation_dim: 48  # phase_clock 2 + joint_position 23 + joint_velocity 23
+        action_dim: 23
 
     remote_policy_controller:
       type: bar/RemotePolicyController
@@ -92,3 +96,14 @@ controller_manager:
         joints: *joints
         stale_command_policy: passive
         stale_command_timeout_ms: 100
+
+# The out-of-process tier: `bar policy run configs/bar_lite.yaml` steps this policy and
+# publishes MITCommand to remote_policy_controller over the transport below.
+policy_runner:
+  policy: policies/demo_arm_swing.onnx
+  controller: remote_policy_controller
+
+# Zenoh: loopback only by default. To run the policy on another machine, listen on an
+# address it can reach (e.g. tcp/0.0.0.0:7448) and pass --connect tcp/ROBOT:7448 there.
+transport:
+  listen: [tcp/127.0.0.1:7448]

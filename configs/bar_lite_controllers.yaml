@@ -161,8 +161,11 @@ rl_policy_controller:
     action_scale: [0.25, 0.25, 0.25, 0.25, 0.25, 0.25,  0.25, 0.25, 0.25, 0.25, 0.25, 0.25,  0.25,  0.25, 0.25, 0.25, 0.25, 0.25,  0.25, 0.25, 0.25, 0.25, 0.25]
     stiffness: [100.0, 100.0, 80.0, 120.0, 40.0, 40.0,  100.0, 100.0, 80.0, 120.0, 40.0, 40.0,  100.0,  80.0, 60.0, 40.0, 50.0, 15.0,  80.0, 60.0, 40.0, 50.0, 15.0]
     damping:   [4.0, 4.0, 3.0, 5.0, 2.0, 2.0,        4.0, 4.0, 3.0, 5.0, 2.0, 2.0,        4.0,    2.0, 2.0, 1.5, 1.5, 0.5,       2.0, 2.0, 1.5, 1.5, 0.5]
-    observation_dim: 0  # 0 → ConstantHoldPolicy: hold default_joint_position
-    action_dim: 0
+    # bar's demo policy (NOT learned; scripts/build_demo_policy.py), relative to the robot
+    # file; dims 0 and no policy → ConstantHoldPolicy: hold default_joint_position.
+    policy: policies/demo_arm_swing.onnx
+    observation_dim: 48
+    action_dim: 23
     imu_topic: /imu/data
 
 remote_policy_controller:

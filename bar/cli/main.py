@@ -7,7 +7,7 @@ import logging
 import os
 import sys
 
-from bar.cli import can, demo, diagram, init, joy, plot, run, sim, validate
+from bar.cli import can, demo, diagram, init, joy, mode, plot, policy, run, sim, validate
 from bar.errors import BarError
 
 
@@ -18,7 +18,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("-v", "--verbose", action="store_true", help="log more")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for module in (validate, diagram, sim, plot, init, run, can, joy, demo):
+    for module in (validate, diagram, sim, plot, init, run, can, joy, demo, policy, mode):
         module.add_parser(sub)
     return parser
 

@@ -1,7 +1,9 @@
 """``bar sim [CONFIG]``: the whole stack on a simulated robot, headless, faster than real time.
 
-The default script is the operator's usual session (see
-:data:`bar.runtime.session.DEFAULT_SCRIPT`). The run prints a progress bar, then a table:
+The default script is :data:`SIM_SCRIPT` when the robot file has a ``policy_runner`` with a
+policy — through START_REMOTE with that runner in a second process, then START_LOCOMOTION
+— and the operator's usual session (:data:`bar.runtime.session.DEFAULT_SCRIPT`) otherwise.
+The run prints a progress bar, then a table:
 each transition with its time and cause, time in each mode, the standby pose error at
 finish, safety events, control overruns, the real-time factor.
 """
@@ -21,9 +23,16 @@ from bar.errors import BarError, ConfigError
 from bar.hardware import MujocoHardware
 from bar.record import McapRecorder, plot_recording
 from bar.runtime import ControlLoop, build_stack
+from bar.runtime.remote_runner import MODES as RUNNER_MODES
+from bar.runtime.remote_runner import RemoteRunner, start_remote_runner
 from bar.runtime.script import parse_script
 from bar.runtime.session import DEFAULT_SCRIPT, SessionSummary, run_session
 from bar.validation import validate_path
+
+SIM_SCRIPT = ("1.0:damp,2.0:load,6.5:start_remote,10.5:damp,11.5:load,16.0:start_locomotion,"
+              "20.0:damp,21.0:quit")
+"""bar sim's default: LOAD, START_REMOTE (a runner in a second process), back through DAMP
+and LOAD, START_LOCOMOTION (the same policy in-process), DAMP, QUIT."""
 
 
 class ViewerUnavailable(BarError):
@@ -36,9 +45,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("config", nargs="?", default=DEFAULT_CONFIG)
     p.add_argument("--duration", type=float, metavar="S",
                    help="sim seconds to run (default: until the script is done and quit)")
-    p.add_argument("--script", default=DEFAULT_SCRIPT,
-                   help=f'timed actions, e.g. "1.0:damp,2.0:load,3.0:fault:tilt" '
-                        f'(default "{DEFAULT_SCRIPT}")')
+    p.add_argument("--script", default=None,
+                   help=f'timed actions, e.g. "1.0:damp,2.0:load,3.0:fault:tilt" (default '
+                        f'"{SIM_SCRIPT}" with a policy_runner, else "{DEFAULT_SCRIPT}")')
+    p.add_argument("--runner", choices=("auto", *RUNNER_MODES), default="auto",
+                   help="the policy runner for START_REMOTE: a second process over Zenoh "
+                        "(process), inside bar sim (inprocess), or none; auto = process when "
+                        "the script starts remote, else none")
     p.add_argument("--realtime", action="store_true", help="pace the run to the wall clock")
     p.add_argument("--viewer", action="store_true", help="show MuJoCo's viewer")
     p.add_argument("--record", metavar="FILE.mcap", help="record topics to MCAP")
@@ -107,6 +120,17 @@ def format_summary(summary: SessionSummary) -> str:
         lines.append(f"controller fallbacks: {len(summary.fallbacks)}")
         for fb in summary.fallbacks:
             lines.append(f"  {fb['t']:8.3f}  {fb['failed']} → {fb['activated']}: {fb['reason']}")
+    remote = summary.extra.get("remote_runner")
+    if remote:
+        lines.append(f"remote policy runner: {remote['mode']} — {remote['note']}")
+        if "commands_accepted" in remote:
+            lines.append(f"  commands accepted {remote['commands_accepted']}, rejected "
+                         f"{remote['commands_rejected']}, fresh → stale {remote['stale_events']}")
+        if "lockstep" in remote:
+            ls = remote["lockstep"]
+            lines.append(f"  lockstep: waited {ls['waits']}× for the runner "
+                         f"({ls['wall_waiting_s']:.3f} s of wall time), {ls['timeouts']} "
+                         "timeouts")
     lines.append(f"control overruns: {summary.control_overruns}")
     pacing = summary.extra.get("pacing")
     if pacing:
@@ -126,10 +150,14 @@ def format_summary(summary: SessionSummary) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Validate, build, run the script, report."""
-    script = parse_script(args.script)
     report = validate_path(args.config)
     if report.loaded is None or report.chart is None:
         raise ConfigError(report.problems)
+    text = args.script
+    if text is None:
+        runner_spec = report.loaded.config.policy_runner
+        text = SIM_SCRIPT if runner_spec is not None and runner_spec.policy else DEFAULT_SCRIPT
+    script = parse_script(text)
     stack = build_stack(report.loaded, chart=report.chart)
     if not hasattr(stack.hardware, "step"):
         raise BarError(f"bar sim needs simulated hardware; {args.config} has "
@@ -149,13 +177,26 @@ def run(args: argparse.Namespace) -> int:
     def diverged() -> str:
         return str(getattr(hardware, "diverged", ""))
 
+    runner_mode = args.runner
+    if runner_mode == "auto":
+        remote = any(e.action == "intent" and e.arg == "start_remote" for e in script)
+        runner_mode = "process" if remote else "none"
+    remote_runner: RemoteRunner | None = None
     try:
+        if runner_mode != "none" or args.runner == "none":
+            remote_runner = start_remote_runner(loop, args.config, runner_mode)
+            if remote_runner.mode != runner_mode and not args.quiet:
+                sys.stderr.write(f"bar sim: {remote_runner.note}\n")
         summary = run_session(loop, script, args.duration, args.realtime,
                               _progress(not args.quiet), stop_check=diverged)
     finally:
+        if remote_runner is not None:
+            remote_runner.close()
         if recorder is not None:
             recorder.close()
         loop.stop()
+    if remote_runner is not None:
+        summary.extra["remote_runner"] = remote_runner.summary(loop)
     if not args.quiet:
         sys.stderr.write("\n")
     print(format_summary(summary))

@@ -23,7 +23,9 @@ from bar.config.mode_manager import ModeManagerParams
 from bar.control import JointLimits
 from bar.controllers.params import DEFER_CHECKS
 from bar.hardware import HardwareSpec, MockHardwareSpec
+from bar.policy.runner_spec import PolicyRunnerSpec
 from bar.safety.spec import SafetySpec
+from bar.transport.spec import TransportSpec
 
 
 class Spec(BaseModel):
@@ -132,3 +134,5 @@ class RobotConfig(Spec):
     controller_manager: ControllerManagerSpec
     mode_manager: ModeManagerParams = Field(default_factory=ModeManagerParams)
     safety: SafetySpec = Field(default_factory=SafetySpec)
+    transport: TransportSpec = Field(default_factory=TransportSpec)
+    policy_runner: PolicyRunnerSpec | None = None

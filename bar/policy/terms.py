@@ -324,6 +324,23 @@ def term_class(name: str) -> type[ObservationTerm]:
     return cls
 
 
+def static_size(spec: ObservationTermSpec, n_joints: int) -> int | None:
+    """A term's size from its spec alone (no data sources); None when it cannot be told."""
+    per_joint = ("joint_position", "joint_velocity", "last_action")
+    if spec.name in per_joint:
+        return n_joints
+    if spec.name == "reference_motion":
+        return n_joints * (2 if spec.params.get("include_velocity") else 1)
+    if spec.name == "song_goal":
+        return int(spec.params.get("keys", 88)) * (int(spec.params.get("lookahead", 0)) + 1)
+    try:
+        cls = term_class(spec.name)
+    except PolicyError:
+        return None
+    size = cls.__dict__.get("size")
+    return size if isinstance(size, int) else None
+
+
 def build_term(spec: ObservationTermSpec, context: TermContext) -> ObservationTerm:
     """Create the term ``spec`` names and check its size against ``spec.size``."""
     term = term_class(spec.name)(spec, context)

@@ -23,6 +23,7 @@ def variant(tmp_path: Path, old: str, new: str, name: str = "robot.yaml") -> Pat
     assert old in text, old
     text = text.replace(old, new)
     text = text.replace("model: models/bar_lite.xml", f"model: {ROOT}/configs/models/bar_lite.xml")
+    text = text.replace("policy: policies/", f"policy: {ROOT}/configs/policies/")
     text = text.replace("hardware:", f"mode_manager:\n  statechart: {ROOT}/statecharts/"
                         "mode_manager.yaml\n\nhardware:", 1)
     path = tmp_path / name

@@ -30,14 +30,18 @@ def test_default_session_visits_the_states_in_order_and_reaches_the_standby_pose
     assert "Traceback" not in result.stdout + result.stderr
     summary = json.loads(summary_path.read_text())
     assert [t["to"] for t in summary["transitions"]] == [
-        "damping", "standby", "locomotion", "damping", "finished"]
+        "damping", "standby", "remote", "damping", "standby", "locomotion", "damping", "finished"]
     assert [t["event"] for t in summary["transitions"]] == [
-        "damp", "load", "start_locomotion", "damp", "quit"]
+        "damp", "load", "start_remote", "damp", "load", "start_locomotion", "damp", "quit"]
+    remote = summary["extra"]["remote_runner"]
+    assert remote["mode"] == "process", remote["note"]  # a second process, over Zenoh
+    assert remote["commands_rejected"] == 0 and remote["stale_events"] == 0
+    assert remote["lockstep"]["timeouts"] == 0 and remote["exit_code"] == 0
     assert summary["final_state"] == "finished"
     assert summary["standby_pose_error_rad"] < STANDBY_POSE_TOLERANCE_RAD
     assert summary["update_rate"] == 500
     assert summary["real_time_factor"] > 0 and summary["wall_time_s"] > 0
-    assert abs(summary["sim_time_s"] - 9.502) < 0.01
+    assert abs(summary["sim_time_s"] - 21.002) < 0.01
     assert not summary["safety_events"]
     assert "real-time factor" in result.stdout and "time in each mode" in result.stdout
 

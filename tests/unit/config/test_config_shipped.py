@@ -114,13 +114,14 @@ def test_standby_target_gains_are_per_joint(bar_lite):
     assert standby.target_damping == [4, 4, 3, 5, 2, 2] * 2 + [4] + [2, 2, 1.5, 1.5, 0.5] * 2
 
 
-def test_rl_policy_holds_the_piano_ready_pose_with_constant_hold(bar_lite):
+def test_rl_policy_runs_the_demo_policy_around_the_piano_ready_pose(bar_lite):
     rl = bar_lite.params["rl_policy_controller"]
     assert isinstance(rl, RLPolicyParams)
     assert rl.default_joint_position == bar_lite.params["standby_controller"].poses()[
         "pose_segment_1"]
     assert rl.action_scale == [0.25] * 23
-    assert (rl.observation_dim, rl.action_dim) == (0, 0)
+    assert (rl.observation_dim, rl.action_dim) == (48, 23)
+    assert rl.policy == "policies/demo_arm_swing.onnx"
     assert rl.imu_topic == "/imu/data"
 
 

@@ -1,0 +1,78 @@
+"""``bar mode INTENT``: send an operator intent to a running stack over Zenoh.
+
+The same trigger services the gamepad's intents go through (``/bar/mode/<intent>``),
+reached as Zenoh queryables of the stack's transport. The endpoint is the robot file's
+``transport.listen`` (default ``configs/bar_lite.yaml``'s: ``tcp/127.0.0.1:7448``) or
+``--connect``. The answer is printed as the stack gave it; exit 0 if the intent was
+carried out, 1 if it was refused or nobody answered.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from bar.cli.validate import DEFAULT_CONFIG
+from bar.errors import BarError, ConfigError
+from bar.modes.spec import Intent
+
+TRIGGER_PREFIX = "/bar/mode/"
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Register the subcommand."""
+    p = sub.add_parser("mode", help="send DAMP, LOAD, START_* or QUIT to a running stack")
+    p.add_argument("intent", type=str.lower, choices=[i.value for i in Intent])
+    p.add_argument("--config", default=DEFAULT_CONFIG,
+                   help="robot file whose transport section says where the stack listens")
+    p.add_argument("--connect", action="append", metavar="ENDPOINT",
+                   help="the stack's Zenoh endpoint (default: the config's transport.listen)")
+    p.add_argument("--timeout", type=float, default=5.0, metavar="S",
+                   help="seconds to wait for the answer (default 5)")
+    p.set_defaults(run=run)
+
+
+def transport_of(path: str):  # type: ignore[no-untyped-def]
+    """The ``transport:`` section of a robot file, read on its own (defaults if absent)."""
+    from pydantic import ValidationError
+
+    from bar.config.pydantic_errors import validation_problems
+    from bar.config.yaml_source import load_yaml
+    from bar.transport.spec import TransportSpec
+
+    data, positions = load_yaml(Path(path))
+    section = data.get("transport", {}) if isinstance(data, dict) else {}
+    try:
+        return TransportSpec.model_validate(section or {})
+    except ValidationError as exc:
+        raise ConfigError(validation_problems(exc, section, positions, ("transport",),
+                                              TransportSpec)) from None
+
+
+def run(args: argparse.Namespace) -> int:
+    """Connect, call, print the answer."""
+    from bar.transport import Bus
+    from bar.transport.zenoh_bridge import TransportError, ZenohBridge
+
+    if args.connect:
+        endpoints, prefix = list(args.connect), "bar"
+        if Path(args.config).is_file():
+            prefix = transport_of(args.config).key_prefix
+    else:
+        spec = transport_of(args.config)
+        endpoints, prefix = spec.peer_endpoints(), spec.key_prefix
+    bridge = ZenohBridge(Bus(), connect=endpoints, mode="client", key_prefix=prefix)
+    try:
+        bridge.open()
+    except TransportError:
+        raise BarError(f"no running stack at {', '.join(endpoints)} (start bar sim or bar run "
+                       "with this robot file, or give --connect ENDPOINT)") from None
+    try:
+        reply = bridge.call(TRIGGER_PREFIX + args.intent, timeout=args.timeout)
+    finally:
+        bridge.close()
+    if reply is None:
+        raise BarError(f"the stack at {', '.join(endpoints)} did not answer "
+                       f"{TRIGGER_PREFIX}{args.intent} within {args.timeout:g} s")
+    print(reply.message)
+    return 0 if reply.success else 1

@@ -1,0 +1,326 @@
+"""The out-of-process tier: a policy stepped on the robot's joint states, publishing MITCommand.
+
+:class:`PolicyRunner` works on a :class:`~bar.transport.Bus`. In ``bar policy run`` that bus
+is bridged to the stack over Zenoh (another process, possibly another machine); ``bar sim``
+can also run it on the stack's own bus when no second process can be started.
+
+**When it steps.** The runner has no clock of its own: it steps on the joint states it
+receives, using their stamps (the stack's control clock). It infers on the first joint
+state at or after each multiple of ``policy_dt`` — so on a 500 Hz stack with a 20 ms
+policy it steps on every 10th state — and the MITCommand it publishes carries the stamp of
+the state it acted on. The runner therefore follows the stack's time whether the stack
+runs on the wall clock (``bar run``) or faster than real time (``bar sim``); what it cannot
+do is make a simulation wait for it — see ``bar sim``'s lockstep in docs/policies.md.
+Staleness is judged by the RemotePolicyController on the control clock, never here.
+
+**Episodes.** The episode clock (phase clock, reference motion, song) starts at the first
+step after the runner starts, after the stack's ``/control_mode`` says the runner's
+controller became active, and after the joint-state stamps go backwards (the stack
+restarted); each start resets last action and history.
+
+**What it refuses.** A policy whose joints are not the controller's, whose metadata
+disagrees with the robot, whose ``policy_dt`` is not a whole number of control ticks or is
+longer than the controller's ``stale_command_timeout_ms`` (every command would go stale)
+does not start. A joint state that lacks one of the controller's joints or holds a
+non-finite value is skipped; a non-finite action is not published. In each case the
+robot's RemotePolicyController goes to its stale policy — a safe command — and the runner
+says so in its log (at most once per second per reason) and in its counters.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time as _time
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bar.config import LoadedConfig
+from bar.controllers.remote_policy import RemotePolicyParams
+from bar.msgs import ControlMode, Header, Imu, JointState, MITCommand
+from bar.policy.checks import policy_ticks, robot_problems, tick_problem
+from bar.policy.engine import PolicyEngine, joint_map, load_metadata
+from bar.policy.errors import PolicyError
+from bar.policy.inputs import build_providers
+from bar.policy.onnx_model import OnnxPolicyModel
+from bar.policy.readers import MetadataReading
+from bar.policy.runner_spec import PolicyRunnerSpec
+from bar.transport import Bus, RealtimeBuffer, reliable
+
+log = logging.getLogger(__name__)
+CONTROL_MODE_TOPIC = "/control_mode"
+GRID_EPSILON = 1e-6
+REPORT_INTERVAL_S = 1.0
+
+
+@dataclass
+class RunnerStats:
+    """What a runner did."""
+
+    steps: int = 0
+    published: int = 0
+    episodes: int = 0
+    skipped: Counter[str] = field(default_factory=Counter)
+    """Joint states not acted on, by reason."""
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready."""
+        return {"steps": self.steps, "published": self.published, "episodes": self.episodes,
+                "skipped": dict(self.skipped)}
+
+
+def alive_name(controller: str) -> str:
+    """The liveliness name of the runner feeding ``controller``."""
+    return f"policy_runner/{controller}"
+
+
+def resolve_policy(loaded: LoadedConfig, spec: PolicyRunnerSpec,
+                   override: str | Path | None) -> Path:
+    """The policy file: ``override`` (relative to the working directory) or the spec's."""
+    if override is not None:
+        return Path(override)
+    if not spec.policy:
+        raise PolicyError(f"{loaded.path}: policy_runner.policy is not set; give --policy "
+                          "FILE.onnx")
+    path = Path(spec.policy)
+    return path if path.is_absolute() else loaded.path.parent / path
+
+
+class PolicyRunner:
+    """Steps one ONNX policy on joint states from ``bus``; publishes MITCommand on ``bus``."""
+
+    def __init__(self, loaded: LoadedConfig, spec: PolicyRunnerSpec, policy: Path,
+                 bus: Bus) -> None:
+        self.loaded = loaded
+        self.spec = spec
+        self.bus = bus
+        self.path = policy
+        params = _remote_params(loaded, spec)
+        self.joints = list(params.joints)
+        self.command_topic = f"/{spec.controller}/command"
+        reading = load_metadata(policy)
+        meta = reading.metadata
+        assert meta is not None
+        self.reading = reading
+        self.metadata = meta
+        problems = [m for _, m in metadata_problems(loaded, spec, params, policy, reading)]
+        if problems:
+            raise PolicyError("; ".join(problems))
+        rate = loaded.config.controller_manager.update_rate
+        base_dir = loaded.path.parent
+        providers = build_providers(spec.inputs, base_dir, tuple(meta.joint_names), meta.policy_dt)
+        self.providers = providers
+        self.engine = PolicyEngine(meta, OnnxPolicyModel(policy), self.joints, providers,
+                                   spec.controller)
+        self.engine.frame.velocity_command[:] = spec.inputs.velocity_command
+        self.policy_dt = meta.policy_dt
+        self.ticks_per_step = policy_ticks(meta.policy_dt, rate)
+        self.stats = RunnerStats()
+        self._lock = threading.Lock()
+        self._names: list[str] | None = None
+        self._index: NDArray[np.intp] = np.zeros(0, dtype=np.intp)
+        self._last_grid: int | None = None
+        self._last_stamp = -math.inf
+        self._episode_start: float | None = None
+        self._active = False
+        self._zeros = np.zeros(len(self.joints))
+        self._last_report: dict[str, float] = {}
+        self.imu: RealtimeBuffer[Imu] = RealtimeBuffer()
+        self._pub = bus.publisher(self.command_topic, reliable(4))
+        self._subs = [
+            bus.subscribe(spec.joint_state_topic, self.on_joint_state, reliable(10)),
+            bus.subscribe(spec.imu_topic, self.imu.write, reliable(1)),
+            bus.subscribe(CONTROL_MODE_TOPIC, self.on_control_mode, reliable(1)),
+        ]
+
+    # ------------------------------------------------------------------- inputs
+    def topics_in(self) -> list[str]:
+        """Topics this runner reads (what a bridge must bring in)."""
+        return [self.spec.joint_state_topic, self.spec.imu_topic, CONTROL_MODE_TOPIC]
+
+    def topics_out(self) -> list[str]:
+        """Topics this runner publishes."""
+        return [self.command_topic]
+
+    def close(self) -> None:
+        """Stop receiving."""
+        for sub in self._subs:
+            sub.close()
+        self._subs = []
+
+    def on_control_mode(self, msg: ControlMode) -> None:
+        """A new episode when the stack activates this runner's controller."""
+        active = msg.active_controller == self.spec.controller
+        with self._lock:
+            if active and not self._active:
+                self._episode_start = None
+            self._active = active
+
+    def _skip(self, reason: str) -> None:
+        self.stats.skipped[reason] += 1
+        now = _time.monotonic()
+        if now - self._last_report.get(reason, -math.inf) >= REPORT_INTERVAL_S:
+            self._last_report[reason] = now
+            log.warning("%s (%d so far); the robot keeps its stale policy", reason,
+                        self.stats.skipped[reason])
+
+    def on_joint_state(self, msg: JointState) -> None:
+        """Step when ``msg`` is the first state at or after the next multiple of policy_dt."""
+        with self._lock:
+            self._on_joint_state(msg)
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        stamp = float(msg.header.stamp)
+        if not math.isfinite(stamp):
+            self._skip("joint state with a non-finite stamp skipped")
+            return
+        if stamp < self._last_stamp:
+            log.info("joint-state stamps went back from %.3f to %.3f s: the stack restarted; "
+                     "new episode", self._last_stamp, stamp)
+            self._last_grid = None
+            self._episode_start = None
+        self._last_stamp = stamp
+        grid = math.floor(stamp / self.policy_dt + GRID_EPSILON)
+        if grid == self._last_grid:
+            return
+        if msg.name != self._names and not self._map_names(msg.name):
+            return
+        index = self._index
+        try:
+            q = np.asarray(msg.position, dtype=float)[index]
+            dq = np.asarray(msg.velocity, dtype=float)[index]
+        except (IndexError, ValueError, TypeError):
+            self._skip("joint state whose arrays do not match its names skipped")
+            return
+        if not (np.isfinite(q).all() and np.isfinite(dq).all()):
+            self._skip("joint state holding a non-finite value skipped")
+            return
+        engine = self.engine
+        if engine.needs_imu:
+            imu = self.imu.read()
+            if imu is None:
+                self._skip(f"waiting for {self.spec.imu_topic}: the policy reads the IMU")
+                return
+            engine.frame.orientation[:] = imu.orientation
+            engine.frame.angular_velocity[:] = imu.angular_velocity
+        self._last_grid = grid
+        if self._episode_start is None:
+            self._episode_start = stamp
+            engine.reset()
+            self.stats.episodes += 1
+            self.on_episode_start(stamp)
+        engine.set_state(q, dq)
+        t = stamp - self._episode_start
+        target = engine.step(t)
+        self.stats.steps += 1
+        if target is None:
+            self._skip("the policy returned a non-finite action; not published")
+            return
+        self._pub.publish(MITCommand(
+            Header(stamp, self.spec.controller), list(self.joints), target.copy(),
+            self._zeros.copy(), self._zeros.copy(), engine.target_stiffness.copy(),
+            engine.target_damping.copy(),
+        ))
+        self.stats.published += 1
+        self.after_step(stamp, t)
+
+    def _map_names(self, names: list[str]) -> bool:
+        position = {n: i for i, n in enumerate(names)}
+        missing = [j for j in self.joints if j not in position]
+        if missing:
+            self._skip(f"joint state without {missing[:3]}{'...' if len(missing) > 3 else ''} "
+                       "skipped")
+            return False
+        self._names = list(names)
+        self._index = np.array([position[j] for j in self.joints], dtype=np.intp)
+        return True
+
+    # -------------------------------------------------------------- subclasses
+    def on_episode_start(self, stamp: float) -> None:
+        """Called when an episode starts (subclass hook)."""
+
+    def after_step(self, stamp: float, episode_time: float) -> None:
+        """Called after every published step (subclass hook)."""
+
+    def summary(self) -> dict[str, Any]:
+        """What the runner did, JSON-ready."""
+        return {"policy": str(self.path), "controller": self.spec.controller,
+                **self.stats.as_dict()}
+
+
+def _remote_params(loaded: LoadedConfig, spec: PolicyRunnerSpec) -> RemotePolicyParams:
+    params = loaded.params.get(spec.controller)
+    if not isinstance(params, RemotePolicyParams):
+        kinds = sorted(n for n, p in loaded.params.items() if isinstance(p, RemotePolicyParams))
+        raise PolicyError(f"policy_runner.controller {spec.controller!r} is not a "
+                          f"bar/RemotePolicyController of {loaded.path.name} (those are: "
+                          f"{kinds or 'none'})")
+    return params
+
+
+def metadata_problems(loaded: LoadedConfig, spec: PolicyRunnerSpec, params: RemotePolicyParams,
+                      policy: Path, reading: MetadataReading) -> list[tuple[str, str]]:
+    """(key, message) for what keeps ``policy`` from feeding ``spec.controller``."""
+    meta = reading.metadata
+    assert meta is not None
+    name = policy.name
+    out = [("policy", m) for m in robot_problems(meta, loaded.robot.joint_limits(), name,
+                                                 reading.where)]
+    try:
+        joint_map(meta.joint_names, params.joints, spec.controller)
+    except PolicyError as exc:
+        out.append(("controller", f"{name}: {exc}"))
+    rate = loaded.config.controller_manager.update_rate
+    if problem := tick_problem(meta.policy_dt, rate):
+        out.append(("policy", f"{name}: {problem}"))
+    if meta.policy_dt > params.stale_command_timeout_ms / 1000.0:
+        out.append(("policy", f"{name}: policy_dt {meta.policy_dt} s is longer than "
+                              f"{spec.controller}.stale_command_timeout_ms "
+                              f"{params.stale_command_timeout_ms} ms: every command would go "
+                              "stale before the next one"))
+    return out
+
+
+def runner_problems(loaded: LoadedConfig) -> list[tuple[str, str]]:
+    """(key under policy_runner, message) for ``bar validate``; no session is created."""
+    from bar.policy.checks import prepare
+
+    spec = loaded.config.policy_runner
+    if spec is None:
+        return []
+    try:
+        params = _remote_params(loaded, spec)
+    except PolicyError as exc:
+        return [("controller", str(exc))]
+    if not spec.policy:
+        return []
+    try:
+        path = resolve_policy(loaded, spec, None)
+        prepared = prepare(path, spec.inputs, loaded.path.parent)
+        if spec.type == "bar/PianoPolicyRunner" and spec.inputs.song is None:
+            return [("inputs", "bar/PianoPolicyRunner needs inputs.song.midi")]
+    except PolicyError as exc:
+        return [("policy", str(exc))]
+    return metadata_problems(loaded, spec, params, path, prepared.reading)
+
+
+def runner_class(name: str) -> type[PolicyRunner]:
+    """The runner class a ``policy_runner.type`` names."""
+    if name == "bar/PianoPolicyRunner":
+        from bar.policy.piano import PianoPolicyRunner
+
+        return PianoPolicyRunner
+    return PolicyRunner
+
+
+def make_runner(loaded: LoadedConfig, bus: Bus, policy: str | Path | None = None) -> PolicyRunner:
+    """The runner the robot file's ``policy_runner`` section describes (defaults if absent)."""
+    spec = loaded.config.policy_runner or PolicyRunnerSpec()
+    path = resolve_policy(loaded, spec, policy)
+    return runner_class(spec.type)(loaded, spec, path, bus)

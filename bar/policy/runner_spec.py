@@ -1,0 +1,50 @@
+"""The robot file's ``policy_runner:`` section: what ``bar policy run`` runs, and how.
+
+The runner is the out-of-process tier: it reads the same ONNX files as
+RLPolicyController and publishes MITCommand to ``controller`` (a
+``bar/RemotePolicyController``), in that controller's joint order.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from bar.policy.inputs import PolicyInputsSpec
+
+RUNNER_TYPES = ("bar/PolicyRunner", "bar/PianoPolicyRunner")
+
+
+class _Spec(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+class PianoSpec(_Spec):
+    """Where the piano runner learns which keys are down."""
+
+    key_state_topic: str = Field(
+        default="/piano/key_states",
+        description="JointState of the keys: name key_<MIDI note>, position the depression.",
+    )
+    key_name_prefix: str = Field(default="key_", description="Key joint names: prefix + note.")
+    press_threshold: float = Field(
+        default=0.5, description="A key whose position is at least this is pressed."
+    )
+    report_every_s: float = Field(default=5.0, gt=0, description="Log the scores this often.")
+
+
+class PolicyRunnerSpec(_Spec):
+    """``policy_runner:`` — the policy ``bar policy run`` steps in its own process."""
+
+    type: Literal["bar/PolicyRunner", "bar/PianoPolicyRunner"] = Field(
+        default="bar/PolicyRunner", description="The runner class."
+    )
+    policy: str | None = Field(default=None,
+                               description="ONNX file, relative to the robot file.")
+    controller: str = Field(default="remote_policy_controller",
+                            description="The RemotePolicyController that executes it.")
+    joint_state_topic: str = "/lite/joint_states"
+    imu_topic: str = "/imu/data"
+    inputs: PolicyInputsSpec = Field(default_factory=PolicyInputsSpec)
+    piano: PianoSpec = Field(default_factory=PianoSpec)

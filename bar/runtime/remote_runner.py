@@ -1,0 +1,205 @@
+"""A policy runner beside a simulated stack: a second process over Zenoh, or a fallback.
+
+``bar sim`` uses :func:`start_remote_runner` when its session goes through START_REMOTE:
+
+* **process** (the default): open the stack's Zenoh bridge (``transport:``), start
+  ``bar policy run CONFIG --connect <the bridge's endpoint>`` as a second process, wait for
+  its liveliness token, and keep simulation and runner in lockstep
+  (:class:`~bar.runtime.lockstep.RemoteLockstep`). At the end the runner gets SIGTERM
+  (SIGKILL after 5 s).
+* **fallback**: if the second process cannot start — the endpoint is in use, the process
+  exits or does not come up within ``start_timeout`` — the reason is said plainly and the
+  same :class:`~bar.policy.runner.PolicyRunner` runs *inside* bar sim on the stack's bus
+  (its callbacks run in the control thread, so it is deterministic too). The run still
+  goes through START_REMOTE and the RemotePolicyController with its staleness rules; only
+  the process boundary is missing, and the summary says so.
+* **none**: nothing publishes commands; in ``remote`` the controller applies its stale
+  policy (the robot goes soft), which is what it is for.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from bar.errors import BarError
+from bar.runtime.lockstep import RemoteLockstep
+from bar.runtime.loop import ControlLoop
+
+log = logging.getLogger(__name__)
+START_TIMEOUT_S = 30.0
+STOP_TIMEOUT_S = 5.0
+MODES = ("process", "inprocess", "none")
+
+
+@dataclass
+class RemoteRunner:
+    """The runner bar sim started, and how to stop it."""
+
+    mode: str
+    note: str = ""
+    controller: str = "remote_policy_controller"
+    endpoint: str = ""
+    process: subprocess.Popen[bytes] | None = None
+    bridge: Any = None
+    runner: Any = None
+    lockstep: RemoteLockstep | None = None
+    log_path: Path | None = None
+    loop: ControlLoop | None = None
+    exit_code: int | None = None
+    _tmp: Any = field(default=None, repr=False)
+
+    def close(self) -> None:
+        """Stop the runner process, the lockstep and the bridge (idempotent)."""
+        if self.loop is not None and self.lockstep is not None:
+            if self.lockstep in self.loop.after_write:
+                self.loop.after_write.remove(self.lockstep)
+            self.lockstep.close()
+        if self.process is not None and self.exit_code is None:
+            self.exit_code = _stop(self.process)
+        if self.runner is not None:
+            self.runner.close()
+        if self.bridge is not None:
+            self.bridge.close()
+            self.bridge = None
+
+    def runner_log(self) -> str:
+        """What the runner process printed (stdout and stderr)."""
+        if self.log_path is None or not self.log_path.is_file():
+            return ""
+        return self.log_path.read_text(errors="replace")
+
+    def summary(self, loop: ControlLoop) -> dict[str, Any]:
+        """How it ran and what the RemotePolicyController saw."""
+        out: dict[str, Any] = {"mode": self.mode, "note": self.note}
+        if self.process is not None:
+            out["pid"] = self.process.pid
+            out["endpoint"] = self.endpoint
+            out["exit_code"] = self.exit_code
+        try:
+            ctrl = loop.stack.manager.controller(self.controller)
+        except KeyError:
+            return out
+        out["commands_accepted"] = getattr(ctrl, "accepted", 0)
+        out["commands_rejected"] = getattr(ctrl, "rejected", 0)
+        out["stale_events"] = getattr(ctrl, "stale_events", 0)
+        if self.lockstep is not None:
+            out["lockstep"] = self.lockstep.stats.as_dict()
+        if self.runner is not None:
+            out["runner"] = self.runner.summary()
+        return out
+
+
+def _stop(process: subprocess.Popen[bytes]) -> int:
+    if process.poll() is None:
+        process.send_signal(signal.SIGTERM)
+        try:
+            return process.wait(timeout=STOP_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            process.kill()
+    return process.wait()
+
+
+def _tail(text: str, lines: int = 6) -> str:
+    kept = [line for line in text.strip().splitlines() if line.strip()][-lines:]
+    return " | ".join(kept)
+
+
+def start_remote_runner(loop: ControlLoop, config: str | Path, mode: str = "process",
+                        start_timeout: float = START_TIMEOUT_S) -> RemoteRunner:
+    """Start the runner ``mode`` asks for, falling back as the module docstring says."""
+    from bar.policy.engine import load_metadata
+    from bar.policy.runner import make_runner, resolve_policy
+    from bar.policy.runner_spec import PolicyRunnerSpec
+    from bar.transport.zenoh_bridge import TransportError, ZenohBridge
+
+    if mode not in MODES:
+        raise BarError(f"runner mode {mode!r}; use one of {', '.join(MODES)}")
+    stack = loop.stack
+    loaded = stack.loaded
+    spec = loaded.config.policy_runner or PolicyRunnerSpec()
+    if mode == "none":
+        return RemoteRunner("none", "no policy runner (--runner none)", spec.controller)
+    try:
+        policy = resolve_policy(loaded, spec, None)
+        meta = load_metadata(policy).metadata
+        assert meta is not None
+    except BarError as exc:
+        return RemoteRunner("none", f"no policy runner: {exc}", spec.controller)
+    reason = ""
+    bridge = None
+    if mode == "process":
+        transport = loaded.config.transport
+        bridge = ZenohBridge.for_stack(stack.bus, transport)
+        try:
+            bridge.open()
+        except TransportError as exc:
+            bridge = None
+            reason = str(exc)
+        if bridge is not None:
+            started = _start_process(loop, bridge, config, transport.peer_endpoints(),
+                                     spec.controller, meta.policy_dt, start_timeout)
+            if isinstance(started, RemoteRunner):
+                return started
+            reason = started
+    try:
+        runner = make_runner(loaded, stack.bus)
+    except BarError as exc:
+        if bridge is not None:
+            bridge.close()
+        return RemoteRunner("none", f"no policy runner: {exc}", spec.controller)
+    note = "in-process on the stack's bus"
+    if reason:
+        note = (f"the runner could not start as a second process ({reason}); it runs inside "
+                "bar sim on the in-process bus instead")
+        log.warning("%s", note)
+    return RemoteRunner("inprocess", note, spec.controller, bridge=bridge, runner=runner,
+                        loop=loop)
+
+
+def _start_process(loop: ControlLoop, bridge: Any, config: str | Path, endpoints: list[str],
+                   controller: str, policy_dt: float, start_timeout: float) -> RemoteRunner | str:
+    from bar.policy.runner import alive_name
+
+    name = alive_name(controller)
+    bridge.watch_alive(name)
+    if bridge.is_alive(name):
+        return (f"another runner for {controller} is already connected to "
+                f"{', '.join(endpoints)}")
+    tmp = tempfile.TemporaryDirectory(prefix="bar-runner-")
+    log_path = Path(tmp.name) / "runner.log"
+    command = [sys.executable, "-m", "bar.cli.main", "policy", "run", str(config)]
+    for endpoint in endpoints:
+        command += ["--connect", endpoint]
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    with open(log_path, "wb") as out:
+        try:
+            process = subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT, env=env,
+                                       stdin=subprocess.DEVNULL)
+        except OSError as exc:
+            tmp.cleanup()
+            return f"{command[0]} could not be started: {exc}"
+    deadline = time.monotonic() + start_timeout
+    while not bridge.wait_alive(name, 0.1):
+        if process.poll() is not None or time.monotonic() > deadline:
+            code = _stop(process)
+            text = log_path.read_text(errors="replace")
+            tmp.cleanup()
+            if code is not None and time.monotonic() <= deadline:
+                return f"bar policy run exited with status {code}: {_tail(text)}"
+            return f"bar policy run did not come up within {start_timeout:g} s: {_tail(text)}"
+    lockstep = RemoteLockstep(loop.stack, controller, policy_dt, lambda: bridge.is_alive(name))
+    loop.after_write.append(lockstep)
+    runner = RemoteRunner("process", f"second process over Zenoh at {', '.join(endpoints)}",
+                          controller, ", ".join(endpoints), process, bridge, None, lockstep,
+                          log_path, loop)
+    runner._tmp = tmp
+    return runner
