@@ -20,15 +20,15 @@ from bar.control.interfaces import (
     interface_name,
 )
 from bar.control.limits import CommandLimiter, JointLimits
-from bar.control.manager import (
+from bar.control.manager import ControllerManager
+from bar.control.registry import ENTRY_POINT_GROUP, ControllerRegistry, UnknownControllerType
+from bar.control.results import (
     ControllerInfo,
     ControllerLoadError,
-    ControllerManager,
     FallbackEvent,
     Strictness,
     SwitchResult,
 )
-from bar.control.registry import ENTRY_POINT_GROUP, ControllerRegistry, UnknownControllerType
 
 __all__ = [
     "COMMAND_INTERFACES",

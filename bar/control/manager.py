@@ -9,7 +9,6 @@ every command leaves through :class:`CommandLimiter`.
 
 from __future__ import annotations
 
-import enum
 import logging
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -29,73 +28,17 @@ from bar.control.controller import (
 from bar.control.interfaces import COMMAND_INTERFACES, Claim, InterfaceTable, Loan
 from bar.control.limits import CommandLimiter, JointLimits
 from bar.control.registry import ControllerRegistry
+from bar.control.results import (
+    ControllerInfo,
+    ControllerLoadError,
+    FallbackEvent,
+    Strictness,
+    SwitchResult,
+)
 from bar.errors import BarError
 from bar.transport import Bus
 
 log = logging.getLogger(__name__)
-
-
-class Strictness(enum.Enum):
-    """STRICT: any problem fails the whole request. BEST_EFFORT: drop what cannot be done."""
-
-    STRICT = "strict"
-    BEST_EFFORT = "best_effort"
-
-
-class ControllerLoadError(BarError):
-    """A controller could not be loaded (unknown type, bad parameters, bad claims)."""
-
-
-@dataclass(frozen=True, slots=True)
-class SwitchResult:
-    """What a switch request did: ``ok`` is False when it failed or dropped anything."""
-
-    ok: bool
-    activated: tuple[str, ...] = ()
-    deactivated: tuple[str, ...] = ()
-    errors: tuple[str, ...] = ()
-
-    def __bool__(self) -> bool:
-        return self.ok
-
-    @property
-    def message(self) -> str:
-        """One line for a human."""
-        if self.ok:
-            return "switched: " + _describe(self.activated, self.deactivated)
-        return "switch refused: " + "; ".join(self.errors)
-
-
-def _describe(activated: Sequence[str], deactivated: Sequence[str]) -> str:
-    parts = []
-    if deactivated:
-        parts.append("deactivated " + ", ".join(deactivated))
-    if activated:
-        parts.append("activated " + ", ".join(activated))
-    return "; ".join(parts) or "nothing to do"
-
-
-@dataclass(frozen=True, slots=True)
-class FallbackEvent:
-    """A controller failed in ``update()`` and the manager fell back, in the same cycle."""
-
-    time: float
-    failed: str
-    reason: str
-    activated: tuple[str, ...]
-    """Fallbacks now active (empty if none could be activated: those joints go limp)."""
-
-
-@dataclass(frozen=True, slots=True)
-class ControllerInfo:
-    """One row of ``list_controllers()``."""
-
-    name: str
-    type: str
-    state: LifecycleState
-    claimed_interfaces: tuple[str, ...]
-    required_state_interfaces: tuple[str, ...]
-    fallback_controllers: tuple[str, ...]
 
 
 @dataclass(slots=True)
