@@ -227,18 +227,21 @@ class ZenohBridge:
             item = self._queries.get()
             if item is None:
                 return
-            name, query = item
-            try:
-                result = self.bus.call(name, None)
-                payload = encode_reply(bool(result.success), str(result.message))
-            except Exception as exc:
-                payload = encode_reply(False, f"{name} failed: {type(exc).__name__}: {exc}")
-            try:
-                query.reply(service_key(self.prefix, name), payload)
-            except Exception:
-                log.warning("could not answer %s (the caller may have gone)", name)
-            finally:
-                del query
+            self._answer(*item)
+            # The query is finalised (and the caller's get() completes) only when the last
+            # reference to it goes, so keep none.
+            del item
+
+    def _answer(self, name: str, query: Any) -> None:
+        try:
+            result = self.bus.call(name, None)
+            payload = encode_reply(bool(result.success), str(result.message))
+        except Exception as exc:
+            payload = encode_reply(False, f"{name} failed: {type(exc).__name__}: {exc}")
+        try:
+            query.reply(service_key(self.prefix, name), payload)
+        except Exception:
+            log.warning("could not answer %s (the caller may have gone)", name)
 
     def call(self, name: str, timeout: float = SERVICE_TIMEOUT_S) -> Reply | None:
         """Call service ``name`` on whoever serves it; None if nobody answered."""
