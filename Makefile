@@ -32,7 +32,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/tick.py
 	$(BIN)/python bench/modes.py
 	$(BIN)/python bench/policy.py
-	$(BIN)/python bench/can.py
+	$(BIN)/python bench/can_bus.py
 
 docs: $(STAMP)
 	$(BIN)/python -m bar.modes.export --update-docs

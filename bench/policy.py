@@ -35,16 +35,13 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-# bench/ is on sys.path when this runs as a script, and bench/can.py would shadow python-can.
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent]
-sys.path.insert(0, str(ROOT))
+from bar.msgs import Header, JointState, MITCommand
+from bar.policy.build import mlp_policy
+from bar.policy.engine import PolicyEngine
+from bar.policy.metadata import METADATA_KEY, PolicyMetadata
+from bar.policy.onnx_model import OnnxPolicyModel
 
-from bar.msgs import Header, JointState, MITCommand  # noqa: E402
-from bar.policy.build import mlp_policy  # noqa: E402
-from bar.policy.engine import PolicyEngine  # noqa: E402
-from bar.policy.metadata import METADATA_KEY, PolicyMetadata  # noqa: E402
-from bar.policy.onnx_model import OnnxPolicyModel  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 N = 23
 TERMS = [

@@ -14,7 +14,7 @@
 
 Nothing is asserted: figures are printed. Run from the repository root::
 
-    python bench/can.py [--seconds 20] [--no-run]
+    python bench/can_bus.py [--seconds 20] [--no-run]
 """
 
 from __future__ import annotations
