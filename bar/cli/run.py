@@ -46,6 +46,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--no-realtime", action="store_true",
                    help="do not ask for SCHED_FIFO, a CPU or locked memory")
     p.add_argument("--priority", type=int, default=80, help="SCHED_FIFO priority (default 80)")
+    p.add_argument("--no-transport", action="store_true",
+                   help="do not open the Zenoh bridge (bar mode, remote policy runners)")
     p.add_argument("--cpu", type=int, help="CPU to pin the loop to (default: the last one)")
     p.set_defaults(run=run)
 
@@ -108,6 +110,22 @@ def _say(line: str) -> None:
     print(line, flush=True)
 
 
+def _open_bridge(stack: Stack) -> Any:
+    """The stack's topics and trigger services on Zenoh; the robot runs without it if not."""
+    from bar.transport.zenoh_bridge import TransportError, ZenohBridge
+
+    spec = stack.loaded.config.transport
+    bridge = ZenohBridge.for_stack(stack.bus, spec)
+    try:
+        bridge.open()
+    except TransportError as exc:
+        _say(f"transport: not opened ({exc}); bar mode and remote runners cannot reach this run")
+        return None
+    _say(f"transport: Zenoh on {', '.join(spec.listen) or 'default'} (bar mode INTENT reaches "
+         "this run)")
+    return bridge
+
+
 def run(args: argparse.Namespace) -> int:
     """Run until quit, --duration or Ctrl-C; 0 on a clean end, 130 when interrupted."""
     script = parse_script(args.script) if args.script else []
@@ -143,6 +161,7 @@ def run(args: argparse.Namespace) -> int:
             _say(line)
     if not args.verbose:  # each motor fault is printed below; the log would repeat it
         logging.getLogger("bar.hardware.mit.driver").setLevel(logging.ERROR)
+    bridge = None if args.no_transport else _open_bridge(stack)
     try:
         loop.start()
         _say(f"{stack.clock.now():8.3f} s  start in {stack.mode_manager.state}: "
@@ -161,6 +180,8 @@ def run(args: argparse.Namespace) -> int:
             code = exc.code if isinstance(exc.code, int) else 1
     finally:
         _shutdown(loop, keyboard, gamepad)
+        if bridge is not None:
+            bridge.close()
     assert result is not None
     for line in _report(stack, result):
         _say(line)
