@@ -7,7 +7,9 @@ rejected (and counted, and reported at most once per ``REPORT_INTERVAL_S``) when
 ``joint_names`` differ from the claimed order, any array is not len(joints) long, or any
 value is not finite.
 
-``update()`` writes the newest command while it is fresh: at most
+``update()`` writes the newest command that arrived after this activation while it is
+fresh — a command that arrived before activation is never executed, so a runner that kept
+publishing while the controller was inactive cannot make the arm jump on START — at most
 ``stale_command_timeout_ms`` old, measured from arrival, never from ``header.stamp``. When
 there is no fresh command it applies ``stale_command_policy``:
 
@@ -76,7 +78,10 @@ class RemotePolicyController(ControllerInterface):
         self._joint_names = list(self.params.joints)
         self._timeout = self.params.stale_command_timeout_ms / 1000.0
         self._hold = self.params.stale_command_policy == "hold"
-        self.buffer: RealtimeBuffer[tuple[float, NDArray[np.float64]]] = RealtimeBuffer()
+        # (arrival on the control clock, the command as a joints × 5 table, sequence number)
+        self.buffer: RealtimeBuffer[tuple[float, NDArray[np.float64], int]] = RealtimeBuffer()
+        self._received = 0
+        self._accept_after = 0
         self.accepted = 0
         self.rejected = 0
         self.rejections: Counter[str] = Counter()
@@ -109,7 +114,8 @@ class RemotePolicyController(ControllerInterface):
         for column, field in enumerate(_FIELDS):
             table[:, column] = getattr(msg, field)
         self.accepted += 1
-        self.buffer.write((arrival, table))
+        self._received += 1
+        self.buffer.write((arrival, table, self._received))
 
     def _check(self, msg: MITCommand) -> str:
         if not isinstance(msg, MITCommand):
@@ -149,11 +155,18 @@ class RemotePolicyController(ControllerInterface):
     def on_activate(self) -> ReturnType:
         self._have_valid = False
         self._fresh = False
+        # A command that arrived before this activation was meant for another moment (the
+        # runner computes commands whether or not we are active): never execute it.
+        self._accept_after = self._received
         return ReturnType.OK
 
     def update(self, time: float, period: float) -> ReturnType:
         entry = self.buffer.read()
-        if entry is not None and time - entry[0] <= self._timeout:
+        if (
+            entry is not None
+            and entry[2] > self._accept_after
+            and time - entry[0] <= self._timeout
+        ):
             np.copyto(self.command, entry[1])
             if self._hold:
                 np.copyto(self._last_valid, entry[1])

@@ -233,6 +233,9 @@ class ModeManager:
         self.transitions.append(TransitionRecord(t, outcome.source, outcome.target,
                                                  outcome.event, cause))
         self._entered_at = t
+        # Telemetry goes out at tick_rate_hz, and at once on a transition: a remote policy
+        # runner starts its episode when it sees its controller become active.
+        self._publish_mode(t)
         log.info("%.3f s  %s → %s on %s (%s)", t, outcome.source, outcome.target,
                  outcome.event, cause)
 

@@ -13,6 +13,11 @@ runs on the wall clock (``bar run``) or faster than real time (``bar sim``); wha
 do is make a simulation wait for it — see ``bar sim``'s lockstep in docs/policies.md.
 Staleness is judged by the RemotePolicyController on the control clock, never here.
 
+**Inactive.** While ``/control_mode`` says the runner's controller is not active, the
+runner publishes nothing (its commands would only wait in the controller's buffer, and the
+controller never executes a command that arrived before its activation anyway); it steps
+as before when it has not heard ``/control_mode`` at all.
+
 **Episodes.** The episode clock (phase clock, reference motion, song) starts at the first
 step after the runner starts, after the stack's ``/control_mode`` says the runner's
 controller became active, and after the joint-state stamps go backwards (the stack
@@ -66,13 +71,15 @@ class RunnerStats:
     steps: int = 0
     published: int = 0
     episodes: int = 0
+    idle_steps: int = 0
+    """Policy steps skipped because the stack said our controller was inactive."""
     skipped: Counter[str] = field(default_factory=Counter)
     """Joint states not acted on, by reason."""
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready."""
         return {"steps": self.steps, "published": self.published, "episodes": self.episodes,
-                "skipped": dict(self.skipped)}
+                "idle_steps": self.idle_steps, "skipped": dict(self.skipped)}
 
 
 def alive_name(controller: str) -> str:
@@ -128,7 +135,8 @@ class PolicyRunner:
         self._last_grid: int | None = None
         self._last_stamp = -math.inf
         self._episode_start: float | None = None
-        self._active = False
+        self._active: bool | None = None
+        """Whether the stack says our controller is active; None until /control_mode is heard."""
         self._zeros = np.zeros(len(self.joints))
         self._last_report: dict[str, float] = {}
         self.imu: RealtimeBuffer[Imu] = RealtimeBuffer()
@@ -158,7 +166,7 @@ class PolicyRunner:
         """A new episode when the stack activates this runner's controller."""
         active = msg.active_controller == self.spec.controller
         with self._lock:
-            if active and not self._active:
+            if active and self._active is not True:
                 self._episode_start = None
             self._active = active
 
@@ -210,6 +218,11 @@ class PolicyRunner:
             engine.frame.orientation[:] = imu.orientation
             engine.frame.angular_velocity[:] = imu.angular_velocity
         self._last_grid = grid
+        if self._active is False:
+            # Commands for an inactive controller would only wait in its buffer; the episode
+            # starts when the stack activates it.
+            self.stats.idle_steps += 1
+            return
         if self._episode_start is None:
             self._episode_start = stamp
             engine.reset()

@@ -103,7 +103,10 @@ def test_runner_up_killed_restarted(rig: Rig) -> None:
         i = rig.loop.stack.manager.table.joint_names.index("left_shoulder_pitch")
         pitch = np.array([c[i, POSITION] for c in commands])
         assert pitch.max() - pitch.min() > 0.6  # the demo swings ±0.4 rad: it moves
-        assert all(c[i, STIFFNESS] == 80.0 for c in commands)  # never stale meanwhile
+        passive = [k for k, c in enumerate(commands) if c[i, STIFFNESS] != 80.0]
+        # Commands that arrived before activation are never executed, so the first tick
+        # after START_REMOTE may be passive until the runner's answer; never later.
+        assert passive in ([], [0]), passive
     finally:
         runner.kill()  # SIGKILL: no goodbye
         runner.wait()

@@ -426,3 +426,20 @@ def test_params_reject_a_negative_or_non_finite_passive_damping(bad: float) -> N
 def test_params_forbid_unknown_keys() -> None:
     with pytest.raises(ValidationError, match="stale_timeout"):
         RemotePolicyParams.model_validate({"joints": list(JOINTS), "stale_timeout": 50})
+
+
+def test_a_command_that_arrived_before_activation_is_never_executed(rig: Rig) -> None:
+    controller = rig.add(NAME, TYPE, {"joints": list(JOINTS)})
+    pub = rig.bus.publisher(COMMAND_TOPIC)
+    rig.set_state(position=MEASURED)
+    rig.t = 1.0
+    pub.publish(command(3.0))  # the runner kept publishing while we were inactive
+    rig.t = 1.01
+    rig.switch(activate=[NAME])  # fresh by arrival (10 ms old), but from before activation
+    rig.update_at(1.012)
+    np.testing.assert_allclose(rig.commands, passive())
+    rig.t = 1.014
+    pub.publish(command(1.0))
+    rig.update_at(1.016)
+    np.testing.assert_allclose(rig.commands, as_table(command(1.0)))
+    assert controller.accepted == 2 and controller.stale_events == 0
