@@ -6,6 +6,7 @@ from bar.controllers.joint_state_broadcaster import (
     JointStateBroadcaster,
     JointStateBroadcasterParams,
 )
+from bar.controllers.mode_controller import ModeController
 from bar.controllers.params import ControllerParams
 from bar.controllers.remote_policy import RemotePolicyController, RemotePolicyParams
 from bar.controllers.rl_policy import RLPolicyController, RLPolicyParams
@@ -42,6 +43,7 @@ __all__ = [
     "DampingParams",
     "JointStateBroadcaster",
     "JointStateBroadcasterParams",
+    "ModeController",
     "RLPolicyController",
     "RLPolicyParams",
     "RemotePolicyController",

@@ -14,10 +14,9 @@ from pydantic import Field
 from bar.control import (
     DAMPING,
     POSITION,
-    ControllerInterface,
     ReturnType,
-    all_command_interfaces,
 )
+from bar.controllers.mode_controller import ModeController
 from bar.controllers.params import ControllerParams
 
 
@@ -42,14 +41,11 @@ class DampingParams(ControllerParams):
         return out
 
 
-class DampingController(ControllerInterface):
+class DampingController(ModeController):
     """Holds the captured position with zero stiffness and per-joint damping."""
 
     Params = DampingParams
     params: DampingParams
-
-    def command_interface_configuration(self) -> list[str]:
-        return all_command_interfaces(self.params.joints)
 
     def on_configure(self) -> ReturnType:
         n = len(self.params.joints)

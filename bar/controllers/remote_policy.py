@@ -36,10 +36,9 @@ from bar.control import (
     DAMPING,
     POSITION,
     STIFFNESS,
-    ControllerInterface,
     ReturnType,
-    all_command_interfaces,
 )
+from bar.controllers.mode_controller import ModeController
 from bar.controllers.params import ControllerParams
 from bar.msgs import MITCommand
 from bar.transport import RealtimeBuffer, reliable
@@ -64,14 +63,11 @@ class RemotePolicyParams(ControllerParams):
     )
 
 
-class RemotePolicyController(ControllerInterface):
+class RemotePolicyController(ModeController):
     """Executes MIT commands from ``~/command`` with staleness and validity checks."""
 
     Params = RemotePolicyParams
     params: RemotePolicyParams
-
-    def command_interface_configuration(self) -> list[str]:
-        return all_command_interfaces(self.params.joints)
 
     def on_configure(self) -> ReturnType:
         n = len(self.params.joints)

@@ -29,10 +29,9 @@ from bar.control import (
     POSITION,
     STIFFNESS,
     VELOCITY,
-    ControllerInterface,
     ReturnType,
-    all_command_interfaces,
 )
+from bar.controllers.mode_controller import ModeController
 from bar.controllers.params import ControllerParams
 from bar.msgs import Imu
 from bar.policy import ConstantHoldPolicy, Policy
@@ -131,14 +130,11 @@ def onnx_problems(params: RLPolicyParams, base_dir: Path, update_rate: float,
     return out
 
 
-class RLPolicyController(ControllerInterface):
+class RLPolicyController(ModeController):
     """Runs a :class:`~bar.policy.Policy` or an ONNX policy and maps its action to MIT commands."""
 
     Params = RLPolicyParams
     params: RLPolicyParams
-
-    def command_interface_configuration(self) -> list[str]:
-        return all_command_interfaces(self.params.joints)
 
     def make_policy(self) -> Policy:
         """The Policy to run when no ONNX file is given; subclasses may override this seam."""

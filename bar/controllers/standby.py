@@ -23,10 +23,9 @@ from bar.control import (
     DAMPING,
     POSITION,
     STIFFNESS,
-    ControllerInterface,
     ReturnType,
-    all_command_interfaces,
 )
+from bar.controllers.mode_controller import ModeController
 from bar.controllers.params import ControllerParams
 from bar.msgs import Header, StandbyState
 from bar.transport import latched
@@ -113,14 +112,11 @@ class StandbyParams(ControllerParams):
         return {f"pose_segment_{i}": v for i, v in sorted(self.pose_segments.items())}
 
 
-class StandbyController(ControllerInterface):
+class StandbyController(ModeController):
     """Plays the pose sequence with ramped gains and reports progress on ``~/state``."""
 
     Params = StandbyParams
     params: StandbyParams
-
-    def command_interface_configuration(self) -> list[str]:
-        return all_command_interfaces(self.params.joints)
 
     def on_configure(self) -> ReturnType:
         p = self.params

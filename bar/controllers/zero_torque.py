@@ -6,7 +6,8 @@ stiffness, no damping, no feed-forward torque. The motors are limp.
 
 from __future__ import annotations
 
-from bar.control import ControllerInterface, ReturnType, all_command_interfaces
+from bar.control import ReturnType
+from bar.controllers.mode_controller import ModeController
 from bar.controllers.params import ControllerParams
 
 
@@ -14,14 +15,11 @@ class ZeroTorqueParams(ControllerParams):
     """Parameters of ``bar/ZeroTorqueController``: only ``joints``."""
 
 
-class ZeroTorqueController(ControllerInterface):
+class ZeroTorqueController(ModeController):
     """Writes zero to position, velocity, effort, stiffness and damping of every joint."""
 
     Params = ZeroTorqueParams
     params: ZeroTorqueParams
-
-    def command_interface_configuration(self) -> list[str]:
-        return all_command_interfaces(self.params.joints)
 
     def update(self, time: float, period: float) -> ReturnType:
         self.command.fill(0.0)
