@@ -18,6 +18,7 @@ import sys
 from collections.abc import Callable
 from typing import Any
 
+from bar.cli.args import positive_seconds
 from bar.controllers import StandbyController
 from bar.errors import BarError, ConfigError
 from bar.hardware import SimulatedHardware
@@ -35,7 +36,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     """Register the subcommand."""
     p = sub.add_parser("run", help="run the stack on the robot, on the wall clock")
     p.add_argument("config", help="robot file (hardware type mit_can)")
-    p.add_argument("--duration", type=float, metavar="S",
+    p.add_argument("--duration", type=positive_seconds, metavar="S",
                    help="stop after S seconds (default: until quit or Ctrl-C)")
     p.add_argument("--script", metavar="SCRIPT",
                    help='timed actions from the start, e.g. "1.0:damp,2.0:load,6.5:start_remote"')

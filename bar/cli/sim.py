@@ -18,6 +18,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from bar.cli.args import positive_seconds
 from bar.cli.validate import DEFAULT_CONFIG
 from bar.errors import BarError, ConfigError
 from bar.hardware import MujocoHardware
@@ -43,7 +44,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     """Register the subcommand."""
     p = sub.add_parser("sim", help="run the whole stack on the simulated robot")
     p.add_argument("config", nargs="?", default=DEFAULT_CONFIG)
-    p.add_argument("--duration", type=float, metavar="S",
+    p.add_argument("--duration", type=positive_seconds, metavar="S",
                    help="sim seconds to run (default: until the script is done and quit)")
     p.add_argument("--script", default=None,
                    help=f'timed actions, e.g. "1.0:damp,2.0:load,3.0:fault:tilt" (default '

@@ -204,3 +204,10 @@ def test_an_output_that_cannot_be_written_is_a_clear_error() -> None:
     assert result.returncode == 1
     assert "cannot write the recording /proc/bar/r.mcap" in result.stderr
     assert "Traceback" not in result.stderr
+
+
+def test_a_duration_that_is_not_positive_is_a_usage_error() -> None:
+    for value in ("-1", "0", "nan", "soon"):
+        result = run_bar("sim", "--duration", value, "--quiet")
+        assert result.returncode == 2, value
+        assert "--duration" in result.stderr and "Traceback" not in result.stderr
