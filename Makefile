@@ -31,6 +31,7 @@ lint: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python bench/tick.py
 	$(BIN)/python bench/modes.py
+	$(BIN)/python bench/sim.py
 	$(BIN)/python bench/policy.py
 	$(BIN)/python bench/can_bus.py
 
