@@ -35,6 +35,7 @@ from bar.controllers.mode_controller import ModeController
 from bar.controllers.params import ControllerParams
 from bar.msgs import Imu
 from bar.policy import ConstantHoldPolicy, Policy
+from bar.policy.base_state import BaseState, base_state_source, missing_base_state
 from bar.policy.errors import PolicyError
 from bar.policy.inputs import PolicyInputsSpec
 from bar.transport import RealtimeBuffer, reliable
@@ -62,6 +63,11 @@ class RLPolicyParams(ControllerParams):
     observation_dim: int = Field(default=0, ge=0, description="0 → ConstantHoldPolicy.")
     action_dim: int = Field(default=0, ge=0, description="0 → ConstantHoldPolicy.")
     imu_topic: str = Field(default="/imu/data", description="Where the IMU is read from.")
+    base_state_topic: str | None = Field(
+        default=None,
+        description="bar: the state estimator's BaseState topic, for base_linear_velocity; "
+                    "none: the simulator's (/sim/base_state).",
+    )
     policy: str | None = Field(
         default=None, description="bar: the ONNX policy file, relative to the robot file."
     )
@@ -164,6 +170,11 @@ class RLPolicyController(ModeController):
         self._scratch = np.zeros(len(p.joints))
         self.imu: RealtimeBuffer[Imu] = RealtimeBuffer()
         self._imu_sub = self.context.bus.subscribe(p.imu_topic, self.imu.write, reliable(1))
+        self.base_state: RealtimeBuffer[BaseState] = RealtimeBuffer()
+        self._base_sub = None
+        if self.engine is not None and self.engine.needs_base_velocity:
+            self._base_sub = self.context.bus.subscribe(
+                base_state_source(p.base_state_topic), self.base_state.write, reliable(1))
         self.failure = ""
         """Why ``update()`` last returned ERROR (empty if it never did)."""
         return ReturnType.OK
@@ -206,12 +217,18 @@ class RLPolicyController(ModeController):
                 self.log.error("%s: the policy reads the IMU and nothing was published on %s",
                                self.name, self.params.imu_topic)
                 return ReturnType.ERROR
+            if engine.needs_base_velocity and self.base_state.read() is None:
+                self.log.error("%s: %s", self.name,
+                               missing_base_state(self.params.base_state_topic))
+                return ReturnType.ERROR
             engine.reset()
             self._row[:, POSITION] = engine.target_position
         return ReturnType.OK
 
     def on_cleanup(self) -> ReturnType:
         self._imu_sub.close()
+        if self._base_sub is not None:
+            self._base_sub.close()
         return ReturnType.OK
 
     def update(self, time: float, period: float) -> ReturnType:
@@ -235,6 +252,10 @@ class RLPolicyController(ModeController):
                 frame = engine.frame
                 frame.orientation[:] = imu.orientation
                 frame.angular_velocity[:] = imu.angular_velocity
+            if engine.needs_base_velocity:
+                base = self.base_state.read()
+                if base is not None:
+                    engine.frame.base_linear_velocity[:] = base.linear_velocity
             target = engine.step(time - self._t0)
             if target is None:
                 self.failure = (f"{self.name}: the policy returned a non-finite action at "

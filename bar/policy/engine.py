@@ -7,7 +7,10 @@ mapped by name, once, into index arrays.
 
 ``step`` returns the joint position targets in the *target* order::
 
-    position = default_joint_position + action_scale · action
+    position = offset + action_scale · action
+
+(``offset`` is ``action_offset`` when the metadata gives one, else
+``default_joint_position``)
 
 and keeps the raw action as the next step's ``last_action``. A non-finite action is never
 mapped: ``step`` returns None and the caller keeps a safe command.
@@ -92,6 +95,7 @@ class PolicyEngine:
         model.check(self.packer.dim, n)
         model.bind(self.packer.output)
         self.needs_imu = self.packer.needs_imu
+        self.needs_base_velocity = self.packer.needs_base_velocity
         self.frame = Frame.zeros(n)
         perm = joint_map(names, target_joints, target_name)
         self.policy_to_target = perm
@@ -101,6 +105,7 @@ class PolicyEngine:
         self.target_to_policy = inverse
         """Target-order array ``x`` in policy order: ``x[target_to_policy]``."""
         self.target_default = self.default_position[perm]
+        self.target_offset = np.asarray(metadata.offset, dtype=float)[perm]
         self.target_scale = np.asarray(metadata.action_scale, dtype=float)[perm]
         self.target_stiffness = np.asarray(metadata.stiffness, dtype=float)[perm]
         self.target_damping = np.asarray(metadata.damping, dtype=float)[perm]
@@ -153,6 +158,6 @@ class PolicyEngine:
         else:
             np.take(self.action, self.policy_to_target, out=target)
             np.multiply(target, self.target_scale, out=target)
-        np.add(target, self.target_default, out=target)
+        np.add(target, self.target_offset, out=target)
         self.steps += 1
         return self.target_position

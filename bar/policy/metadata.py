@@ -88,6 +88,16 @@ class PolicyMetadata(_Spec):
     stiffness: list[float] = Field(description="Per-joint K_p (N m/rad).")
     damping: list[float] = Field(description="Per-joint K_d (N m s/rad).")
     policy_dt: float = Field(gt=0, description="Seconds between two inferences.")
+    action_offset: list[float] | None = Field(
+        default=None,
+        description="position = action_offset + action_scale · a; default: "
+                    "default_joint_position (unitree's JointPositionAction.offset).",
+    )
+    command_ranges: dict[str, tuple[float, float]] = Field(
+        default_factory=dict,
+        description="Training ranges of the velocity command: lin_vel_x, lin_vel_y, "
+                    "ang_vel_z (low, high); the joystick scales its sticks to them.",
+    )
     observations: list[ObservationTermSpec] = Field(
         default_factory=list, description="Observation terms in packing order."
     )
@@ -112,9 +122,10 @@ class PolicyMetadata(_Spec):
             if name in seen:
                 out.append(f"joint_names lists {name!r} twice")
             seen.add(name)
-        for key in ("default_joint_position", "action_scale", "stiffness", "damping"):
+        for key in ("default_joint_position", "action_scale", "stiffness", "damping",
+                    "action_offset"):
             values = getattr(self, key)
-            if len(values) != n:
+            if values is not None and len(values) != n:
                 out.append(f"{key} has {len(values)} values; joint_names has {n}")
         for key in ("stiffness", "damping"):
             if any(v < 0 for v in getattr(self, key)):
@@ -122,9 +133,18 @@ class PolicyMetadata(_Spec):
         sizes = [a.size if a.size is not None else n for a in self.actions]
         if sum(sizes) != n:
             out.append(f"action terms add up to {sum(sizes)} values; joint_names has {n}")
+        for key, (low, high) in self.command_ranges.items():
+            if not low <= high:
+                out.append(f"command_ranges.{key} [{low}, {high}] must have low <= high")
         if len(self.actions) != 1:
             out.append("this version of bar maps exactly one joint_position action term")
         return out
+
+    @property
+    def offset(self) -> list[float]:
+        """The action offset: ``action_offset``, else ``default_joint_position``."""
+        return self.action_offset if self.action_offset is not None \
+            else self.default_joint_position
 
     @property
     def action_dim(self) -> int:

@@ -30,6 +30,7 @@ class ObservationPacker:
         self.current_dim = int(sum(sizes))
         self.dim = int(sum(s * spec.history for s, spec in zip(sizes, specs, strict=True)))
         self.needs_imu = any(t.needs_imu for t in self.terms)
+        self.needs_base_velocity = any(t.needs_base_velocity for t in self.terms)
         scale = np.ones(self.current_dim)
         low = np.full(self.current_dim, -np.inf)
         high = np.full(self.current_dim, np.inf)

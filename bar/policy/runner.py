@@ -126,6 +126,10 @@ class PolicyRunner:
         self.engine = PolicyEngine(meta, OnnxPolicyModel(policy), self.joints, providers,
                                    spec.controller)
         self.engine.frame.velocity_command[:] = spec.inputs.velocity_command
+        if self.engine.needs_base_velocity:
+            raise PolicyError(f"{policy.name} observes base_linear_velocity; the out-of-process "
+                              "runner has no base state in this version: run it in-process "
+                              "(bar/RLPolicyController)")
         self.policy_dt = meta.policy_dt
         self.ticks_per_step = policy_ticks(meta.policy_dt, rate)
         self.stats = RunnerStats()

@@ -13,8 +13,16 @@ name                       size   values
 ``joint_position``         n      q − q_default (rad), action order
 ``joint_velocity``         n      dq (rad/s), action order
 ``last_action``            n      the previous raw action (0 after a reset)
-``velocity_command``       3      [vx (m/s), vy (m/s), yaw rate (rad/s)] from the inputs
+``base_linear_velocity``   3      base linear velocity in the base frame (m/s), from the
+                                  base state (``needs_base_velocity``)
+``heading``                1      base yaw in the world (rad), from the IMU orientation
+``velocity_command``       k      the command; params ``components`` (default
+                                  ``[vx, vy, yaw_rate]``: any order, any subset)
 ``phase_clock``            2      [sin 2πt/T, cos 2πt/T]; params ``period_s`` (T, default 1)
+``gait_phase``             2      [sin, cos](2πt/T), zero while standing; params
+                                  ``period_s``, ``stand_below`` (|v_xy| + |ω_z|; none: never)
+``foot_phase``             m      sin or cos of one phase per foot (holosoma); params
+                                  ``function``, ``period_s``, ``offsets``, ``stand_below``
 ``reference_motion``       n/2n   reference joint positions at t (LeRobot dataset);
                                   params ``include_velocity``, ``relative`` (minus q_default)
 ``song_goal``              K·L    keys that must be down at t, t+dt, … (MIDI song);
@@ -60,6 +68,10 @@ class Frame:
     angular_velocity: F64
     last_action: F64
     velocity_command: F64
+    """[vx (m/s), vy (m/s), yaw rate (rad/s)], base frame."""
+    base_linear_velocity: F64 = field(default_factory=lambda: np.zeros(3))
+    """Base linear velocity (m/s) in the base frame: MuJoCo's base body in simulation, the
+    configured state-estimate topic on a robot (see :mod:`bar.policy.base_state`)."""
     time: float = 0.0
     """Seconds since the episode started (activation, or the runner's reset)."""
 
@@ -67,7 +79,7 @@ class Frame:
     def zeros(cls, n: int) -> Frame:
         """A frame for ``n`` joints, at rest and upright."""
         return cls(np.zeros(n), np.zeros(n), np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3),
-                   np.zeros(n), np.zeros(3))
+                   np.zeros(n), np.zeros(3), np.zeros(3))
 
 
 @dataclass
@@ -88,6 +100,9 @@ class ObservationTerm(ABC):
     name: ClassVar[str] = ""
     needs_imu: ClassVar[bool] = False
     """Whether the term reads the IMU (a runner waits for /imu/data before stepping)."""
+    needs_base_velocity: ClassVar[bool] = False
+    """Whether the term reads ``Frame.base_linear_velocity`` (a base-state source is
+    required: refused where none is configured)."""
 
     def __init__(self, spec: ObservationTermSpec, context: TermContext) -> None:
         self.spec = spec
@@ -177,14 +192,157 @@ class LastAction(ObservationTerm):
         out[:] = frame.last_action
 
 
-class VelocityCommand(ObservationTerm):
-    """The commanded base velocity [vx, vy, yaw rate]."""
+class BaseLinearVelocity(ObservationTerm):
+    """The base's linear velocity in the base frame (IsaacLab/mjlab ``base_lin_vel``)."""
 
-    name = "velocity_command"
+    name = "base_linear_velocity"
+    needs_base_velocity = True
     size = 3
 
     def compute(self, frame: Frame, out: F64) -> None:
-        out[:] = frame.velocity_command
+        out[:] = frame.base_linear_velocity
+
+
+class Heading(ObservationTerm):
+    """The base's yaw in the world frame (rad, in (-π, π])."""
+
+    name = "heading"
+    needs_imu = True
+    size = 1
+
+    def compute(self, frame: Frame, out: F64) -> None:
+        w, x, y, z = frame.orientation.tolist()
+        out[0] = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+COMMAND_COMPONENTS: dict[str, int] = {
+    "vx": 0, "lin_vel_x": 0, "vy": 1, "lin_vel_y": 1,
+    "yaw_rate": 2, "wz": 2, "ang_vel_z": 2, "ang_vel_yaw": 2,
+}
+"""Names of the velocity command's components (bar's, and IsaacLab/holosoma's range keys)."""
+
+
+def command_components(params: Mapping[str, Any]) -> list[int]:
+    """Indices into [vx, vy, yaw_rate] that ``params['components']`` names, in its order."""
+    names = params.get("components", ["vx", "vy", "yaw_rate"])
+    if not isinstance(names, list) or not names:
+        raise PolicyError(f"velocity_command components {names!r} must be a non-empty list")
+    out = []
+    for name in names:
+        if name not in COMMAND_COMPONENTS:
+            raise PolicyError(f"velocity_command component {name!r} is not one of "
+                              f"{', '.join(COMMAND_COMPONENTS)}")
+        out.append(COMMAND_COMPONENTS[name])
+    return out
+
+
+class VelocityCommand(ObservationTerm):
+    """The commanded base velocity, components in the order ``params.components`` gives."""
+
+    name = "velocity_command"
+
+    def __init__(self, spec: ObservationTermSpec, context: TermContext) -> None:
+        super().__init__(spec, context)
+        self.index = np.array(command_components(self.params), dtype=np.intp)
+
+    @property
+    def size(self) -> int:
+        return len(self.index)
+
+    def compute(self, frame: Frame, out: F64) -> None:
+        np.take(frame.velocity_command, self.index, out=out)
+
+
+def _stand_below(term: ObservationTerm, default: float | None) -> float | None:
+    value = term.param("stand_below", default)
+    if value is None:
+        return None
+    value = float(value)
+    if not (math.isfinite(value) and value >= 0):
+        raise PolicyError(f"{term.name} stand_below is {value}; it must be >= 0")
+    return value
+
+
+def _period(term: ObservationTerm, default: float) -> float:
+    period = float(term.param("period_s", default))
+    if not (math.isfinite(period) and period > 0):
+        raise PolicyError(f"{term.name} period_s is {period}; it must be > 0")
+    return period
+
+
+class GaitPhase(ObservationTerm):
+    """[sin, cos] of the episode time over ``period_s``; zeros while the command says stand.
+
+    Standing is |(vx, vy)| + |yaw rate| <= ``stand_below`` (unitree_rl_mjlab's ``phase``
+    observation uses 0.1); without ``stand_below`` the clock always runs.
+    """
+
+    name = "gait_phase"
+    size = 2
+
+    def __init__(self, spec: ObservationTermSpec, context: TermContext) -> None:
+        super().__init__(spec, context)
+        self.omega = 2.0 * math.pi / _period(self, 1.0)
+        self.stand_below = _stand_below(self, None)
+
+    def compute(self, frame: Frame, out: F64) -> None:
+        c = frame.velocity_command
+        if self.stand_below is not None and \
+                math.hypot(c[0], c[1]) + abs(c[2]) <= self.stand_below:
+            out[:] = 0.0
+            return
+        phase = self.omega * frame.time
+        out[0] = math.sin(phase)
+        out[1] = math.cos(phase)
+
+
+class FootPhase(ObservationTerm):
+    """One phase per foot, advanced by 2π·policy_dt/period_s each step (holosoma's loco).
+
+    Starts at ``offsets`` (default [0, π]) and wraps to [-π, π). While the command is
+    below ``stand_below`` (|(vx, vy)| and |yaw rate| both) every phase is held at π; when
+    the command rises again the phases restart from ``offsets``. ``function`` says which
+    of sin or cos the term gives (holosoma observes both, as two terms).
+    """
+
+    name = "foot_phase"
+
+    def __init__(self, spec: ObservationTermSpec, context: TermContext) -> None:
+        super().__init__(spec, context)
+        function = self.param("function", "sin")
+        if function not in ("sin", "cos"):
+            raise PolicyError(f"foot_phase function {function!r} must be 'sin' or 'cos'")
+        self.function = np.sin if function == "sin" else np.cos
+        self.step = 2.0 * math.pi * context.policy_dt / _period(self, 1.0)
+        self.offsets = np.asarray(self.param("offsets", [0.0, math.pi]), dtype=float)
+        if self.offsets.ndim != 1 or not self.offsets.size:
+            raise PolicyError("foot_phase offsets must be a non-empty list of angles")
+        self.stand_below = _stand_below(self, 0.01)
+        self.phase = self.offsets.copy()
+        self.standing = False
+
+    @property
+    def size(self) -> int:
+        return int(self.offsets.size)
+
+    def reset(self) -> None:
+        self.phase[:] = self.offsets
+        self.standing = False
+
+    def compute(self, frame: Frame, out: F64) -> None:
+        phase = self.phase
+        phase += self.step
+        np.fmod(phase + math.pi, 2.0 * math.pi, out=phase)
+        phase -= math.pi
+        c = frame.velocity_command
+        low = self.stand_below
+        if low is not None and math.hypot(c[0], c[1]) < low and abs(c[2]) < low:
+            phase[:] = math.pi
+            self.standing = True
+        elif self.standing:
+            phase[:] = self.offsets
+            self.standing = False
+        self.function(phase, out=out)
 
 
 class PhaseClock(ObservationTerm):
@@ -274,7 +432,8 @@ class SongGoal(ObservationTerm):
 BUILTIN_TERMS: dict[str, type[ObservationTerm]] = {
     cls.name: cls
     for cls in (BaseAngularVelocity, ProjectedGravity, JointPosition, JointVelocity, LastAction,
-                VelocityCommand, PhaseClock, ReferenceMotion, SongGoal)
+                BaseLinearVelocity, Heading, VelocityCommand, PhaseClock, GaitPhase, FootPhase,
+                ReferenceMotion, SongGoal)
 }
 _registered: dict[str, type[ObservationTerm]] = {}
 
@@ -331,6 +490,14 @@ def static_size(spec: ObservationTermSpec, n_joints: int) -> int | None:
         return n_joints
     if spec.name == "reference_motion":
         return n_joints * (2 if spec.params.get("include_velocity") else 1)
+    if spec.name == "velocity_command":
+        try:
+            return len(command_components(spec.params))
+        except PolicyError:
+            return None
+    if spec.name == "foot_phase":
+        offsets = spec.params.get("offsets", [0.0, math.pi])
+        return len(offsets) if isinstance(offsets, list) and offsets else None
     if spec.name == "song_goal":
         return int(spec.params.get("keys", 88)) * (int(spec.params.get("lookahead", 0)) + 1)
     try:

@@ -47,6 +47,10 @@ class ControlLoop:
         self._states = stack.manager.table.states
         self._started = False
         self._simulated = hasattr(stack.hardware, "step")
+        from bar.policy.base_state import sim_base_state_hook
+
+        # A simulated floating base publishes its velocity for policy terms that observe it.
+        self._base_state = sim_base_state_hook(stack.bus, stack.hardware)
 
     @property
     def finished(self) -> bool:
@@ -79,6 +83,8 @@ class ControlLoop:
                 Imu(Header(t), s.imu_orientation.copy(), s.imu_angular_velocity.copy(),
                     s.imu_linear_acceleration.copy())
             )
+        if self._base_state is not None:
+            self._base_state(t)
 
     def tick(self) -> None:
         """One control cycle."""
