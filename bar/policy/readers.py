@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -48,12 +48,14 @@ MJLAB_OBSERVATION_NAMES: dict[str, str] = {
     "joint_vel_rel": "joint_velocity",
     "actions": "last_action",
     "last_action": "last_action",
+    "base_lin_vel": "base_linear_velocity",
 }
 """mjlab observation names → bar term names. Others keep their name (register a term)."""
 
 MJLAB_COMMAND_TERMS: dict[str, tuple[str, dict[str, Any]]] = {
     "twist": ("velocity_command", {}),
     "base_velocity": ("velocity_command", {}),
+    "velocity": ("velocity_command", {}),
     "motion": ("reference_motion", {"include_velocity": True}),
 }
 """mjlab command names (the ``command`` observation) → bar term and its params."""
@@ -90,9 +92,32 @@ def read_onnx_props(path: str | Path) -> dict[str, str]:
     return {p.key: p.value for p in model.metadata_props}
 
 
-def read_metadata(path: str | Path) -> MetadataReading:
-    """Read and check the metadata of the ONNX file at ``path``."""
-    return read_props(read_onnx_props(path))
+def read_metadata(path: str | Path, robot_joints: Sequence[str] | None = None) -> MetadataReading:
+    """Read and check the metadata of the ONNX file at ``path``.
+
+    A file with no metadata of its own may have unitree's ``deploy.yaml`` beside it; that
+    file names joints by index into the robot's joints, so it is read only when
+    ``robot_joints`` (the robot file's joint order) is given.
+    """
+    from bar.policy.deploy_yaml import SOURCE, deploy_yaml_beside, read_deploy_yaml
+
+    props = read_onnx_props(path)
+    reading = read_props(props)
+    if reading.source:
+        return reading
+    deploy = deploy_yaml_beside(Path(path))
+    if deploy is None:
+        return reading
+    if robot_joints is None:
+        beside = MetadataReading(None, SOURCE, problems=[
+            f"{deploy} (unitree deploy.yaml) is beside the policy; its joint_ids_map indexes "
+            "the robot's joints, so it needs the robot file: `bar policy inspect FILE "
+            f"--config ROBOT.yaml`, or convert it once: `bar policy attach FILE --metadata "
+            f"{deploy} --config ROBOT.yaml -o OUT.onnx`"])
+    else:
+        beside = read_deploy_yaml(deploy, robot_joints)
+    beside.props = props
+    return beside
 
 
 def read_props(props: Mapping[str, str]) -> MetadataReading:
@@ -195,6 +220,10 @@ def _mjlab_terms(names: list[str], commands: list[str],
                  reading: MetadataReading) -> list[dict[str, Any]]:
     terms: list[dict[str, Any]] = []
     for name in names:
+        if name == "velocity_commands":
+            # mjlab's velocity task: generated_commands(command_name="base_velocity").
+            terms.append({"name": "velocity_command"})
+            continue
         if name in ("command", "commands", "generated_commands"):
             if not commands:
                 reading.problems.append("observation 'command' but command_names is empty")
@@ -223,6 +252,12 @@ def _json_value(props: dict[str, str], key: str, reading: MetadataReading) -> An
 
 
 def _read_json(props: dict[str, str]) -> MetadataReading:
+    from bar.policy.holosoma import (
+        HOLOSOMA_ACTION_SCALE,
+        HOLOSOMA_POLICY_DT,
+        loco_preset,
+    )
+
     reading = MetadataReading(None, "json")
     names = _json_value(props, "dof_names", reading)
     if not (isinstance(names, list) and all(isinstance(s, str) for s in names)):
@@ -232,15 +267,27 @@ def _read_json(props: dict[str, str]) -> MetadataReading:
     n = len(names)
     data: dict[str, Any] = {"joint_names": names}
     reading.where["joint_names"] = "JSON key dof_names"
-    for keys, field_name, required in ((("kp", "stiffness"), "stiffness", True),
-                                       (("kd", "damping"), "damping", True),
-                                       (("default_dof_pos", "default_joint_pos",
-                                         "default_joint_position"),
-                                        "default_joint_position", True),
-                                       (("action_scale",), "action_scale", True)):
+    # holosoma's files carry no layout; holosoma_inference's loco config supplies it.
+    preset = None if "observation_names" in props else loco_preset(names)
+    if preset is not None:
+        robot, values = preset
+        reading.source = "holosoma"
+        what = f"holosoma_inference loco-{robot.replace('_', '-')} config"
+        data.update(default_joint_position=list(values["default_joint_position"]),
+                    action_scale=[HOLOSOMA_ACTION_SCALE] * n, policy_dt=HOLOSOMA_POLICY_DT,
+                    observations=[dict(t) for t in values["observations"]])
+        for key in ("default_joint_position", "action_scale", "policy_dt", "observations"):
+            reading.where[key] = what
+        reading.notes.append(f"dof_names are holosoma's {robot}: observation layout, default "
+                             f"pose, action scale and policy_dt from {what}")
+    for keys, field_name in ((("kp", "stiffness"), "stiffness"),
+                             (("kd", "damping"), "damping"),
+                             (("default_dof_pos", "default_joint_pos",
+                               "default_joint_position"), "default_joint_position"),
+                             (("action_scale",), "action_scale")):
         key = next((k for k in keys if k in props), None)
         if key is None:
-            if required:
+            if field_name not in data:
                 reading.problems.append(f"JSON key {keys[0]} is missing")
             continue
         value = _json_value(props, key, reading)
@@ -251,7 +298,13 @@ def _read_json(props: dict[str, str]) -> MetadataReading:
         if vector is not None:
             data[field_name] = vector
             reading.where[field_name] = f"JSON key {key}"
-    data["policy_dt"] = _policy_dt(props, reading, "JSON", None)
+    if "command_ranges" in props:
+        ranges = _command_ranges(_json_value(props, "command_ranges", reading), reading)
+        if ranges:
+            data["command_ranges"] = ranges
+            reading.where["command_ranges"] = "JSON key command_ranges"
+    if preset is None or any(k in props for k in _DT_KEYS):
+        data["policy_dt"] = _policy_dt(props, reading, "JSON", None)
     if "observation_names" in props:
         obs = _json_value(props, "observation_names", reading)
         if isinstance(obs, list) and all(isinstance(s, str) for s in obs):
@@ -259,12 +312,35 @@ def _read_json(props: dict[str, str]) -> MetadataReading:
             reading.where["observations"] = "JSON key observation_names"
         else:
             reading.problems.append("JSON key observation_names is not a list of names")
-    else:
-        reading.problems.append("JSON key observation_names is missing: the observation "
-                                "layout is unknown (attach bar's metadata)")
+    elif preset is None:
+        reading.problems.append("JSON key observation_names is missing and dof_names match no "
+                                "holosoma loco robot: the observation layout is unknown "
+                                "(attach bar's metadata)")
     if not reading.problems:
         _build(reading, data, "JSON keys")
     return reading
+
+
+def _command_ranges(value: Any, reading: MetadataReading) -> dict[str, list[float]]:
+    """holosoma's/IsaacLab's range mapping → bar's keys; heading and nulls are dropped."""
+    from bar.policy.holosoma import HOLOSOMA_RANGE_KEYS
+
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        reading.problems.append("command_ranges is not a mapping of ranges")
+        return {}
+    out: dict[str, list[float]] = {}
+    for key, rng in value.items():
+        bar_key = HOLOSOMA_RANGE_KEYS.get(key)
+        if bar_key is None or rng is None:
+            continue
+        if not (isinstance(rng, list | tuple) and len(rng) == 2
+                and all(isinstance(v, int | float) and math.isfinite(v) for v in rng)):
+            reading.problems.append(f"command_ranges.{key} is {rng!r}; it must be [low, high]")
+            continue
+        out[bar_key] = [float(rng[0]), float(rng[1])]
+    return out
 
 
 def _as_vector(reading: MetadataReading, what: str, value: Any,

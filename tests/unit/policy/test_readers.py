@@ -143,11 +143,11 @@ def test_mjlab_missing_observation_names_is_a_problem(tmp_path: Path) -> None:
 
 
 def test_mjlab_unknown_observation_keeps_its_name_and_is_noted(tmp_path: Path) -> None:
-    props = mjlab_props(observation_names="base_lin_vel,joint_pos")
+    props = mjlab_props(observation_names="height_scan,joint_pos")
     reading = read_metadata(write(tmp_path, props))
     assert reading.metadata is not None
-    assert [t.name for t in reading.metadata.observations] == ["base_lin_vel", "joint_position"]
-    assert any("'base_lin_vel' has no bar equivalent" in n for n in reading.notes)
+    assert [t.name for t in reading.metadata.observations] == ["height_scan", "joint_position"]
+    assert any("'height_scan' has no bar equivalent" in n for n in reading.notes)
 
 
 def test_mjlab_motion_command_is_a_reference_motion_with_velocity(tmp_path: Path) -> None:
