@@ -37,7 +37,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     ins.set_defaults(run=run_inspect)
     att = psub.add_parser("attach", help="write bar's metadata into a policy file")
     att.add_argument("file", metavar="FILE.onnx")
-    att.add_argument("--metadata", required=True, metavar="META.yaml")
+    att.add_argument("--metadata", required=True, metavar="META",
+                     help="bar's metadata (YAML), unitree deploy.yaml, or holosoma/mjlab keys "
+                          "(JSON or YAML)")
+    att.add_argument("--config", metavar="ROBOT.yaml",
+                     help="robot file: joint names for deploy.yaml, and checked against")
     att.add_argument("-o", "--output", required=True, metavar="OUT.onnx")
     att.set_defaults(run=run_attach)
     r = psub.add_parser("run", help="run the policy in this process, over Zenoh, for the stack")
@@ -75,7 +79,10 @@ def _inspect(path: Path, config: str | None) -> dict[str, Any]:
         report["onnxruntime"] = "loads"
     except BarError as exc:
         report["onnxruntime"] = str(exc)
-    reading = read_props(props)
+    joints = _robot_joints(config)[0] if config else None
+    from bar.policy.readers import read_metadata
+
+    reading = read_props(props) if joints is None else read_metadata(path, joints)
     report["metadata_source"] = reading.source or None
     report["where"] = reading.where
     report["notes"] = reading.notes
@@ -99,10 +106,23 @@ def _inspect(path: Path, config: str | None) -> dict[str, Any]:
             "description": meta.description,
         }
         obs_dim = report["metadata"]["observation_dim"]
-        if obs_dim is not None:
-            from bar.policy.onnx_model import signature_problems
+        from bar.policy.errors import PolicyError
+        from bar.policy.onnx_model import signature_problems
+        from bar.policy.terms import term_class
 
+        for term in meta.observations:
+            try:
+                term_class(term.name)
+            except PolicyError as exc:
+                report["problems"].append(str(exc))
+        if obs_dim is not None:
             report["problems"] += signature_problems(inputs, outputs, obs_dim, n)
+        elif len(inputs) != 1:
+            report["problems"] += signature_problems(inputs, outputs, 0, n)[:1]
+    elif len(inputs) != 1:
+        from bar.policy.onnx_model import signature_problems
+
+        report["problems"] += signature_problems(inputs, outputs, 0, 0)[:1]
     report["disagreements"] = _disagreements(path, config) if config else []
     return report
 
@@ -211,24 +231,76 @@ def _format_inspect(r: dict[str, Any], config: str | None) -> str:
 
 
 # ------------------------------------------------------------------------ attach
-def run_attach(args: argparse.Namespace) -> int:
-    """Check META.yaml, check it against the model, write OUT."""
+def _robot_joints(config: str | None) -> tuple[list[str] | None, Any]:
+    """The robot file's joint names (its order) and limits, or (None, None)."""
+    if config is None:
+        return None, None
+    from bar.validation import validate_path
+
+    report = validate_path(config)
+    if report.loaded is None:
+        raise ConfigError(report.problems)
+    limits = report.loaded.robot.joint_limits()
+    return [lim.name for lim in limits], limits
+
+
+def _metadata_from_file(path: Path, source: Path, joints: list[str] | None) -> Any:
+    """PolicyMetadata from META (bar's YAML, unitree deploy.yaml, holosoma/mjlab keys)."""
     from pydantic import ValidationError
 
     from bar.config.pydantic_errors import validation_problems
     from bar.config.yaml_source import load_yaml
+    from bar.policy.deploy_yaml import read_deploy_yaml
     from bar.policy.metadata import PolicyMetadata
+    from bar.policy.readers import MetadataReading, read_onnx_props, read_props
+
+    if not path.is_file():
+        raise BarError(f"{path} does not exist")
+    data, positions = load_yaml(path)  # JSON is YAML too
+    if not isinstance(data, dict):
+        raise BarError(f"{path}: expected a mapping at the top")
+    reading: MetadataReading
+    if "joint_ids_map" in data:
+        if joints is None:
+            raise BarError(f"{path} is a unitree deploy.yaml: its joint_ids_map indexes the "
+                           "robot's joints; give the robot file with --config ROBOT.yaml")
+        reading = read_deploy_yaml(path, joints)
+    elif "default_joint_position" in data:
+        try:
+            return PolicyMetadata.model_validate(data), "bar"
+        except ValidationError as exc:
+            raise ConfigError(validation_problems(exc, data, positions, (),
+                                                  PolicyMetadata)) from None
+    else:
+        # Other exporters' keys, written into a file: on top of what the ONNX file holds.
+        try:
+            props = read_onnx_props(source)
+        except Exception as exc:
+            raise BarError(f"{source} is not a readable ONNX file: {exc}") from None
+        for key, value in data.items():
+            if isinstance(value, list) and "joint_names" in data and key != "dof_names":
+                value = ",".join(str(v) for v in value)  # mjlab writes CSV
+            props[str(key)] = value if isinstance(value, str) else json.dumps(value)
+        reading = read_props(props)
+    if not reading.ok:
+        raise BarError(f"{path} ({reading.source or 'unrecognised'}): "
+                       + "; ".join(reading.problems))
+    for note in reading.notes:
+        print(f"note: {note}")
+    return reading.metadata, reading.source
+
+
+def run_attach(args: argparse.Namespace) -> int:
+    """Read META (any known format), check it against the model and robot, write OUT."""
+    from bar.policy.checks import robot_problems
     from bar.policy.onnx_model import attach_metadata, graph_signature, signature_problems
     from bar.policy.terms import static_size
 
     source = Path(args.file)
     if not source.is_file():
         raise BarError(f"{source} does not exist")
-    data, positions = load_yaml(Path(args.metadata))
-    try:
-        meta = PolicyMetadata.model_validate(data)
-    except ValidationError as exc:
-        raise ConfigError(validation_problems(exc, data, positions, (), PolicyMetadata)) from None
+    joints, limits = _robot_joints(args.config)
+    meta, kind = _metadata_from_file(Path(args.metadata), source, joints)
     n = len(meta.joint_names)
     sizes = [t.size or static_size(t, n) for t in meta.observations]
     try:
@@ -241,9 +313,13 @@ def run_attach(args: argparse.Namespace) -> int:
         problems = signature_problems(inputs, outputs, obs_dim, n)
         if problems:
             raise BarError(f"{args.metadata} does not fit {source.name}: " + "; ".join(problems))
+    if limits is not None:
+        problems = robot_problems(meta, limits, Path(args.metadata).name)
+        if problems:
+            raise BarError(f"{args.metadata} does not fit {args.config}: " + "; ".join(problems))
     out = attach_metadata(source, meta, Path(args.output))
-    print(f"wrote {out}: bar.policy.v1 with {n} joints, {len(meta.observations)} observation "
-          f"terms, policy_dt {meta.policy_dt} s")
+    print(f"wrote {out}: bar.policy.v1 from {kind} metadata, {n} joints, "
+          f"{len(meta.observations)} observation terms, policy_dt {meta.policy_dt} s")
     return 0
 
 

@@ -268,7 +268,9 @@ def _read_json(props: dict[str, str]) -> MetadataReading:
     data: dict[str, Any] = {"joint_names": names}
     reading.where["joint_names"] = "JSON key dof_names"
     # holosoma's files carry no layout; holosoma_inference's loco config supplies it.
-    preset = None if "observation_names" in props else loco_preset(names)
+    # Only loco policies carry command ranges (holosoma's WBT files have command_ranges null).
+    loco = props.get("command_ranges", "null").strip() not in ("null", "")
+    preset = None if "observation_names" in props or not loco else loco_preset(names)
     if preset is not None:
         robot, values = preset
         reading.source = "holosoma"
@@ -314,8 +316,8 @@ def _read_json(props: dict[str, str]) -> MetadataReading:
             reading.problems.append("JSON key observation_names is not a list of names")
     elif preset is None:
         reading.problems.append("JSON key observation_names is missing and dof_names match no "
-                                "holosoma loco robot: the observation layout is unknown "
-                                "(attach bar's metadata)")
+                                "holosoma loco robot with command ranges: the observation "
+                                "layout is unknown (attach bar's metadata)")
     if not reading.problems:
         _build(reading, data, "JSON keys")
     return reading
