@@ -14,6 +14,9 @@ $(STAMP): pyproject.toml
 	@# wheel holds a 56-joint humanoid; it is downloaded, not installed.
 	$(BIN)/python -m pip download --quiet --no-deps 'dm-control==1.0.52' -d $(VENV)/mjcf-wheels \
 		|| echo "warning: no dm_control wheel; the 56-joint bar init test will skip"
+	@# Real G1/T1 locomotion policies (ONNX) and holosoma_inference's config values.
+	$(BIN)/python -m pip download --quiet --no-deps 'holosoma-inference==0.1.3' -d $(VENV)/policy-wheels \
+		|| echo "warning: no holosoma-inference wheel; the real-policy tests will skip"
 	touch $(STAMP)
 
 demo: $(STAMP)
