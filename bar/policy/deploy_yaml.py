@@ -59,12 +59,13 @@ def deploy_yaml_beside(onnx_path: Path) -> Path | None:
 
 def read_deploy_yaml(path: Path, robot_joints: Sequence[str]) -> MetadataReading:
     """Read ``path`` against the robot's joints (SDK order); problems name the key."""
-    import yaml
+    from bar.config.yaml_source import load_yaml
+    from bar.errors import ConfigError
 
     reading = MetadataReading(None, SOURCE)
     try:
-        doc = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
+        doc, _ = load_yaml(path)
+    except ConfigError as exc:
         reading.problems.append(f"{path}: not readable YAML: {exc}")
         return reading
     if not isinstance(doc, dict):

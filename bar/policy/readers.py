@@ -287,11 +287,12 @@ def _read_json(props: dict[str, str]) -> MetadataReading:
                              (("default_dof_pos", "default_joint_pos",
                                "default_joint_position"), "default_joint_position"),
                              (("action_scale",), "action_scale")):
-        key = next((k for k in keys if k in props), None)
-        if key is None:
+        found = next((k for k in keys if k in props), None)
+        if found is None:
             if field_name not in data:
                 reading.problems.append(f"JSON key {keys[0]} is missing")
             continue
+        key = found
         value = _json_value(props, key, reading)
         if value is None:
             continue
