@@ -244,13 +244,16 @@ class VelocityCommand(ObservationTerm):
     def __init__(self, spec: ObservationTermSpec, context: TermContext) -> None:
         super().__init__(spec, context)
         self.index = np.array(command_components(self.params), dtype=np.intp)
+        self._values = np.zeros(len(self.index))
 
     @property
     def size(self) -> int:
         return len(self.index)
 
     def compute(self, frame: Frame, out: F64) -> None:
-        np.take(frame.velocity_command, self.index, out=out)
+        # ``out`` may be the float32 ONNX input itself; np.take's out must match dtypes.
+        np.take(frame.velocity_command, self.index, out=self._values)
+        out[:] = self._values
 
 
 def _stand_below(term: ObservationTerm, default: float | None) -> float | None:
