@@ -225,3 +225,14 @@ def test_no_base_state_hook_for_a_fixed_base() -> None:
     sim = _Sim()
     sim.floating = False
     assert sim_base_state_hook(Bus(), sim) is None
+
+
+def test_velocity_command_packs_straight_into_the_float32_input() -> None:
+    from bar.policy.observation import ObservationPacker
+
+    packer = ObservationPacker([ObservationTermSpec(name="velocity_command",
+                                                    params={"components": ["vy", "vx"]})],
+                               TermContext(JOINTS, np.zeros(4), 0.02))
+    frame = Frame.zeros(4)
+    frame.velocity_command[:] = [0.5, -0.25, 0.0]
+    assert packer.pack(frame)[0].tolist() == [-0.25, 0.5]
