@@ -2,16 +2,17 @@
 
 ros2_control's semantics, in one thread. ``switch_controller`` is called from the control
 thread between two ``update()`` calls (by the mode manager) and takes effect at once, so
-its result is exact: what failed and why, nothing half-done under STRICT. Command
-interfaces that no active controller holds are written as zero torque every cycle, and
-every command leaves through :class:`CommandLimiter`.
+its result is exact: what failed and why, nothing half-done under STRICT. Each controller
+runs every k-th manager cycle (its ``update_rate``); command interfaces that no active
+controller holds are written as zero torque every cycle, and every command leaves through
+:class:`CommandLimiter`. Failures in ``update()`` are handled by
+:class:`~bar.control.fallback.FallbackHandler`.
 """
 
 from __future__ import annotations
 
 import logging
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +26,8 @@ from bar.control.controller import (
     LifecycleState,
     ReturnType,
 )
-from bar.control.interfaces import COMMAND_INTERFACES, Claim, InterfaceTable, Loan
+from bar.control.fallback import FallbackHandler
+from bar.control.interfaces import COMMAND_INTERFACES, InterfaceTable, Loan
 from bar.control.limits import CommandLimiter, JointLimits
 from bar.control.registry import ControllerRegistry
 from bar.control.results import (
@@ -35,25 +37,18 @@ from bar.control.results import (
     Strictness,
     SwitchResult,
 )
+from bar.control.switching import (
+    CONFIGURED,
+    ControllerEntry,
+    command_conflicts,
+    fallback_of_active,
+    fallbacks_problem,
+    rate_divisor,
+)
 from bar.errors import BarError
 from bar.transport import Bus
 
 log = logging.getLogger(__name__)
-
-
-@dataclass(slots=True)
-class _Entry:
-    controller: ControllerInterface
-    type_name: str
-    fallbacks: tuple[str, ...]
-    command_claim: Claim
-    state_claim: Claim
-    command_mask: NDArray[np.bool_]
-    command_loan: Loan | None = None
-    state_loan: Loan | None = None
-    order: int = 0
-    last_error: str = ""
-    hooks_failed: list[str] = field(default_factory=list)
 
 
 class ControllerManager:
@@ -76,13 +71,19 @@ class ControllerManager:
         self.bus = bus
         self.now = now
         self.registry = registry
-        self._entries: dict[str, _Entry] = {}
-        self._active: list[_Entry] = []
+        self._entries: dict[str, ControllerEntry] = {}
+        self._active: list[ControllerEntry] = []
+        self._next_order = 0
+        self._cycle = 0
+        """The cycle update() is running, or the next one it will run between cycles."""
         self._owner = np.full(self.table.commands.shape, -1, dtype=np.intp)
         self._free = np.ones(self.table.commands.shape, dtype=bool)
         self._any_free = True
         self._run_list: list[Any] = []
         self._fallback_listeners: list[Callable[[FallbackEvent], None]] = []
+        self._fallback = FallbackHandler(
+            self._entries, self._active, self._activate, self._deactivate, self._run
+        )
         self.fallback_events: list[FallbackEvent] = []
         """Every fallback so far, oldest first."""
         self.commands_finite = True
@@ -95,13 +96,21 @@ class ControllerManager:
         type_name: str,
         params: Mapping[str, Any] | BaseModel,
         fallback_controllers: Iterable[str] = (),
+        update_rate: float = 0.0,
     ) -> ControllerInterface:
-        """Create a controller (unconfigured). Raises :class:`ControllerLoadError`."""
+        """Create a controller (unconfigured). Raises :class:`ControllerLoadError`.
+
+        ``update_rate`` (Hz) must divide the manager's; 0 means the manager's rate.
+        """
         if name in self._entries:
             raise ControllerLoadError(f"a controller named {name!r} is already loaded")
         fallbacks = tuple(fallback_controllers)
         if name in fallbacks:
             raise ControllerLoadError(f"{name}: fallback_controllers may not list itself")
+        try:
+            divisor = rate_divisor(self.update_rate, float(update_rate))
+        except ValueError as exc:
+            raise ControllerLoadError(f"{name}: {exc}") from None
         try:
             cls = self.registry.resolve(type_name)
         except BarError as exc:
@@ -113,11 +122,12 @@ class ControllerManager:
                 validated = cls.Params.model_validate(dict(params))
             except ValidationError as exc:
                 raise ControllerLoadError(f"{name}: invalid parameters: {exc}") from None
+        rate = self.update_rate / divisor
         context = ControllerContext(
             name=name,
             bus=self.bus,
             now=self.now,
-            update_rate=self.update_rate,
+            update_rate=rate,  # the rate its update() is called at, as ros2_control's
             robot_joints=self.table.joint_names,
             base_dir=self.base_dir,
         )
@@ -131,24 +141,35 @@ class ControllerManager:
             raise ControllerLoadError(
                 f"{name}: {type_name} raised {type(exc).__name__} while loading: {exc}"
             ) from exc
-        self._entries[name] = _Entry(
+        self._entries[name] = ControllerEntry(
             controller=controller,
             type_name=type_name,
             fallbacks=fallbacks,
             command_claim=command_claim,
             state_claim=state_claim,
             command_mask=command_claim.table_mask(len(self.table.joint_names)),
-            order=len(self._entries),
+            order=self._next_order,
+            update_rate=rate,
+            divisor=divisor,
         )
+        self._next_order += 1
         return controller
 
     def configure_controller(self, name: str) -> ReturnType:
-        """unconfigured → inactive. An exception in ``on_configure`` counts as ERROR."""
+        """unconfigured → inactive; an inactive one is cleaned up first (as ros2_control).
+
+        An exception in a hook counts as ERROR. Active or finalized controllers refuse.
+        """
         entry = self._entries.get(name)
         if entry is None:
             log.error("configure_controller: no controller named %r", name)
             return ReturnType.ERROR
         ctrl = entry.controller
+        if ctrl.lifecycle_state is LifecycleState.INACTIVE:
+            if self._call_hook(entry, "on_cleanup") is not ReturnType.OK:
+                log.error("configure_controller: %s could not be cleaned up first", name)
+                return ReturnType.ERROR
+            ctrl.lifecycle_state = LifecycleState.UNCONFIGURED
         if ctrl.lifecycle_state is not LifecycleState.UNCONFIGURED:
             log.error("configure_controller: %s is %s", name, ctrl.lifecycle_state.value)
             return ReturnType.ERROR
@@ -157,18 +178,77 @@ class ControllerManager:
             ctrl.lifecycle_state = LifecycleState.INACTIVE
         return result
 
+    def cleanup_controller(self, name: str) -> ReturnType:
+        """inactive → unconfigured through ``on_cleanup``; unconfigured: nothing to do.
+
+        Refused (ERROR) for an active or finalized controller, and for the fallback of an
+        active controller (its fallbacks must stay configured while it runs).
+        """
+        entry = self._entries.get(name)
+        if entry is None:
+            log.error("cleanup_controller: no controller named %r", name)
+            return ReturnType.ERROR
+        state = entry.state
+        if state is LifecycleState.UNCONFIGURED:
+            return ReturnType.OK
+        if problem := self._removal_problem(entry):
+            log.error("cleanup_controller: %s", problem)
+            return ReturnType.ERROR
+        result = self._call_hook(entry, "on_cleanup")
+        if result is ReturnType.OK:
+            entry.controller.lifecycle_state = LifecycleState.UNCONFIGURED
+        return result
+
+    def unload_controller(self, name: str) -> ReturnType:
+        """Forget a controller; an inactive one is cleaned up first.
+
+        Refused (ERROR) for an active controller and for the fallback of an active one.
+        A failing ``on_cleanup`` is logged and the controller unloaded anyway, as
+        ros2_control does: it holds nothing and will never run again.
+        """
+        entry = self._entries.get(name)
+        if entry is None:
+            log.error("unload_controller: no controller named %r", name)
+            return ReturnType.ERROR
+        if entry.state is not LifecycleState.FINALIZED and (
+            problem := self._removal_problem(entry)
+        ):
+            log.error("unload_controller: %s", problem)
+            return ReturnType.ERROR
+        if entry.state is LifecycleState.INACTIVE and (
+            self._call_hook(entry, "on_cleanup") is not ReturnType.OK
+        ):
+            log.warning("unload_controller: %s failed to clean up; unloading it anyway", name)
+        entry.controller.lifecycle_state = LifecycleState.FINALIZED
+        del self._entries[name]
+        return ReturnType.OK
+
+    def _removal_problem(self, entry: ControllerEntry) -> str:
+        if entry.state is LifecycleState.ACTIVE:
+            return f"{entry.name} is active; deactivate it first"
+        if entry.state is LifecycleState.FINALIZED:
+            return f"{entry.name} is finalized"
+        if users := fallback_of_active(entry.name, self._entries):
+            return (f"{entry.name} is a fallback controller of active {', '.join(users)}; "
+                    "deactivate those first")
+        return ""
+
     def controller(self, name: str) -> ControllerInterface:
         """The controller named ``name`` (KeyError if none)."""
         return self._entries[name].controller
 
     def list_controllers(self) -> list[ControllerInfo]:
-        """Name, type, lifecycle state and claimed interfaces of every controller."""
+        """Every controller: name, type, state, rate, interfaces (claimed only while active)."""
         return [
             ControllerInfo(
                 name=name,
                 type=e.type_name,
-                state=e.controller.lifecycle_state,
-                claimed_interfaces=e.command_claim.names,
+                state=e.state,
+                update_rate=e.update_rate,
+                claimed_interfaces=(
+                    e.command_claim.names if e.state is LifecycleState.ACTIVE else ()
+                ),
+                required_command_interfaces=e.command_claim.names,
                 required_state_interfaces=e.state_claim.names,
                 fallback_controllers=e.fallbacks,
             )
@@ -177,7 +257,7 @@ class ControllerManager:
 
     def active_controllers(self) -> list[str]:
         """Names of the active controllers, in update order."""
-        return [e.controller.name for e in self._active]
+        return [e.name for e in self._active]
 
     def holds_commands(self, name: str) -> bool:
         """Whether ``name`` claims any command interface (a *mode* controller)."""
@@ -194,98 +274,72 @@ class ControllerManager:
         deactivate: Sequence[str] = (),
         strictness: Strictness = Strictness.STRICT,
     ) -> SwitchResult:
-        """Deactivate, then activate. Interface conflicts fail under both strictness levels."""
+        """Deactivate, then activate. Interface conflicts fail under both strictness levels.
+
+        So does a name to activate that no controller has, as in current ros2_control: a
+        typo must not leave only the deactivation done (the robot limp). BEST_EFFORT drops
+        every other problem (unknown or inactive names to deactivate, controllers that are
+        unconfigured, already active or lack their fallbacks) and does the rest.
+        """
         errors: list[str] = []
-        to_deactivate: list[_Entry] = []
-        to_activate: list[_Entry] = []
+        unknown: list[str] = []
+        to_deactivate: list[ControllerEntry] = []
+        to_activate: list[ControllerEntry] = []
         for name in deactivate:
             entry = self._entries.get(name)
             if entry is None:
                 errors.append(f"cannot deactivate {name!r}: no such controller")
-            elif entry.controller.lifecycle_state is not LifecycleState.ACTIVE:
+            elif entry.state is not LifecycleState.ACTIVE:
                 errors.append(f"cannot deactivate {name}: it is not active")
             elif entry not in to_deactivate:
                 to_deactivate.append(entry)
         for name in activate:
             entry = self._entries.get(name)
             if entry is None:
-                errors.append(f"cannot activate {name!r}: no such controller")
+                unknown.append(f"cannot activate {name!r}: no such controller")
+                errors.append(unknown[-1])
                 continue
-            state = entry.controller.lifecycle_state
+            state = entry.state
             if state is LifecycleState.ACTIVE and entry not in to_deactivate:
                 errors.append(f"cannot activate {name}: it is already active")
-            elif state not in (LifecycleState.INACTIVE, LifecycleState.ACTIVE):
+            elif state not in CONFIGURED:
                 errors.append(f"cannot activate {name}: it is {state.value}, not configured")
-            elif problem := self._fallbacks_problem(entry):
+            elif problem := fallbacks_problem(entry, self._entries):
                 errors.append(f"cannot activate {name}: {problem}")
             elif entry not in to_activate:
                 to_activate.append(entry)
-        if errors and strictness is Strictness.STRICT:
+        if errors and (strictness is Strictness.STRICT or unknown):
             return SwitchResult(False, errors=tuple(errors))
 
-        conflicts = self._conflicts(to_activate, to_deactivate)
+        conflicts = command_conflicts(to_activate, to_deactivate, self._active, self._cell_name)
         if conflicts:
             return SwitchResult(False, errors=tuple(errors + conflicts))
 
-        deactivated = [e.controller.name for e in to_deactivate]
+        deactivated = [e.name for e in to_deactivate]
         for entry in to_deactivate:
             self._deactivate(entry)
         activated: list[str] = []
         for entry in to_activate:
             if self._activate(entry):
-                activated.append(entry.controller.name)
+                activated.append(entry.name)
                 continue
-            errors.append(f"{entry.controller.name} failed to activate: {entry.last_error}")
+            errors.append(f"{entry.name} failed to activate: {entry.last_error}")
             if strictness is Strictness.STRICT:
                 self._roll_back(activated, to_deactivate)
                 return SwitchResult(False, errors=tuple(errors))
         return SwitchResult(not errors, tuple(activated), tuple(deactivated), tuple(errors))
 
-    def _fallbacks_problem(self, entry: _Entry) -> str:
-        for fb in entry.fallbacks:
-            fb_entry = self._entries.get(fb)
-            if fb_entry is None:
-                return f"its fallback controller {fb!r} is not loaded"
-            if fb_entry.controller.lifecycle_state not in (
-                LifecycleState.INACTIVE,
-                LifecycleState.ACTIVE,
-            ):
-                return f"its fallback controller {fb} is not configured"
-        return ""
-
-    def _conflicts(self, activating: list[_Entry], deactivating: list[_Entry]) -> list[str]:
-        leaving = {id(e) for e in deactivating}
-        held = np.full(self._owner.shape, -1, dtype=np.intp)
-        for e in self._active:
-            if id(e) not in leaving:
-                held[e.command_mask] = e.order
-        problems: list[str] = []
-        by_order = {e.order: e.controller.name for e in self._entries.values()}
-        for e in activating:
-            clash = held[e.command_mask]
-            taken = clash[clash >= 0]
-            if taken.size:
-                owners = sorted({by_order[int(o)] for o in taken})
-                cells = np.argwhere(e.command_mask & (held >= 0))
-                first = self._cell_name(cells[0])
-                problems.append(
-                    f"{e.controller.name} claims {int(taken.size)} command interfaces already "
-                    f"held by {', '.join(owners)} (e.g. {first})"
-                )
-            held[e.command_mask] = e.order
-        return problems
-
     def _cell_name(self, cell: NDArray[np.intp]) -> str:
         return f"{self.table.joint_names[int(cell[0])]}/{COMMAND_INTERFACES[int(cell[1])]}"
 
-    def _roll_back(self, activated: list[str], deactivated: list[_Entry]) -> None:
+    def _roll_back(self, activated: list[str], deactivated: list[ControllerEntry]) -> None:
         for name in activated:
             self._deactivate(self._entries[name])
         for entry in deactivated:
             if not self._activate(entry):
-                log.error("rollback: %s could not be re-activated", entry.controller.name)
+                log.error("rollback: %s could not be re-activated", entry.name)
 
-    def _activate(self, entry: _Entry) -> bool:
+    def _activate(self, entry: ControllerEntry) -> bool:
         ctrl = entry.controller
         entry.command_loan = Loan(self.table.commands, entry.command_claim)
         entry.state_loan = Loan(self.table.states, entry.state_claim)
@@ -298,13 +352,14 @@ class ControllerManager:
             entry.command_loan = entry.state_loan = None
             return False
         ctrl.lifecycle_state = LifecycleState.ACTIVE
+        entry.phase = self._cycle  # its first update() is the next cycle run (or this one)
         self._owner[entry.command_mask] = entry.order
         self._active.append(entry)
         self._active.sort(key=lambda e: e.order)
         self._refresh_free()
         return True
 
-    def _deactivate(self, entry: _Entry) -> None:
+    def _deactivate(self, entry: ControllerEntry) -> None:
         # The controller is inactive afterwards even if its hook fails: its claims must go.
         self._call_hook(entry, "on_deactivate")
         entry.controller.lifecycle_state = LifecycleState.INACTIVE
@@ -318,42 +373,51 @@ class ControllerManager:
     def _refresh_free(self) -> None:
         np.less(self._owner, 0, out=self._free)
         self._any_free = bool(self._free.any())
-        # What update() iterates: bound methods, and no loan copies for views.
+        # What update() iterates: bound methods, no loan copies for views, and when to run.
         self._run_list = [
             (
                 e,
                 e.controller.update,
                 None if e.state_loan is None or e.state_loan.is_view else e.state_loan.pull,
                 None if e.command_loan is None or e.command_loan.is_view else e.command_loan.push,
+                e.divisor,
+                e.phase,
             )
             for e in self._active
         ]
 
-    def _call_hook(self, entry: _Entry, hook: str) -> ReturnType:
+    def _call_hook(self, entry: ControllerEntry, hook: str) -> ReturnType:
         try:
             result = getattr(entry.controller, hook)()
         except Exception as exc:
             entry.last_error = f"{hook} raised {type(exc).__name__}: {exc}"
-            log.exception("%s.%s raised", entry.controller.name, hook)
+            log.exception("%s.%s raised", entry.name, hook)
             return ReturnType.ERROR
         if result is not ReturnType.OK:
             entry.last_error = f"{hook} returned {result}"
-            log.error("%s.%s returned %s", entry.controller.name, hook, result)
+            log.error("%s.%s returned %s", entry.name, hook, result)
             return ReturnType.ERROR
         return ReturnType.OK
 
     # ------------------------------------------------------------------ update
     def update(self, time: float, period: float) -> list[FallbackEvent]:
-        """One cycle: every active controller, fallbacks for failures, unclaimed → zero, clamp."""
-        failed: list[tuple[_Entry, str]] | None = None
+        """One cycle: the controllers due, fallbacks for failures, unclaimed → zero, clamp.
+
+        A controller with divisor k runs when k cycles have passed since its last run and
+        gets ``k * period``; between its runs its last commands stay in the table.
+        """
+        failed: list[tuple[ControllerEntry, str]] | None = None
         ok = ReturnType.OK
-        for entry, update, pull, push in self._run_list:
+        cycle = self._cycle
+        for entry, update, pull, push, divisor, phase in self._run_list:
+            if divisor != 1 and (cycle - phase) % divisor:
+                continue
             if pull is not None:
                 pull()
             try:
-                result = update(time, period)
+                result = update(time, period * divisor)
             except Exception as exc:
-                log.exception("%s.update raised", entry.controller.name)
+                log.exception("%s.update raised", entry.name)
                 failed = [*(failed or []), (entry, f"update raised {type(exc).__name__}: {exc}")]
                 continue
             if result is not ok:
@@ -365,16 +429,18 @@ class ControllerManager:
         if self._any_free:
             self.table.commands[self._free] = 0.0
         self.commands_finite = self.limiter.apply(self.table.commands)
+        self._cycle = cycle + 1
         return events
 
-    def _run(self, entry: _Entry, time: float, period: float) -> str:
+    def _run(self, entry: ControllerEntry, time: float, period: float) -> str:
+        """Run one controller now (a fallback in the failing cycle); '' or why it failed."""
         state_loan, command_loan = entry.state_loan, entry.command_loan
         assert state_loan is not None and command_loan is not None
         state_loan.pull()
         try:
-            result = entry.controller.update(time, period)
+            result = entry.controller.update(time, period * entry.divisor)
         except Exception as exc:
-            log.exception("%s.update raised", entry.controller.name)
+            log.exception("%s.update raised", entry.name)
             return f"update raised {type(exc).__name__}: {exc}"
         if result is not ReturnType.OK:
             return f"update returned {result}"
@@ -382,17 +448,10 @@ class ControllerManager:
         return ""
 
     def _fall_back(
-        self, failed: list[tuple[_Entry, str]], time: float, period: float
+        self, failed: list[tuple[ControllerEntry, str]], time: float, period: float
     ) -> list[FallbackEvent]:
-        events: list[FallbackEvent] = []
-        for entry, reason in failed:
-            name = entry.controller.name
-            log.error("%s failed (%s); falling back to %s", name, reason, list(entry.fallbacks))
-            self._deactivate(entry)
-            activated = self._activate_fallbacks(entry, time, period, visited={name})
-            event = FallbackEvent(time, name, reason, tuple(activated))
-            events.append(event)
-            self.fallback_events.append(event)
+        events = self._fallback.fall_back(failed, time, period)
+        self.fallback_events.extend(events)
         for event in events:
             for listener in self._fallback_listeners:
                 try:
@@ -402,39 +461,12 @@ class ControllerManager:
                     log.exception("fallback listener %r raised", listener)
         return events
 
-    def _activate_fallbacks(
-        self, entry: _Entry, time: float, period: float, visited: set[str]
-    ) -> list[str]:
-        names = [n for n in entry.fallbacks if n not in visited]
-        visited.update(names)
-        if not names:
-            return []
-        result = self.switch_controller(activate=names, strictness=Strictness.STRICT)
-        if not result.ok:
-            log.error("fallback of %s refused: %s", entry.controller.name, result.message)
-            # Fall through to the fallbacks' own fallbacks (damping's is zero torque).
-            out: list[str] = []
-            for fb in names:
-                out += self._activate_fallbacks(self._entries[fb], time, period, visited)
-            return out
-        activated = list(result.activated)
-        # Run the fallbacks in this same cycle so this cycle's commands already come from them.
-        for fb in result.activated:
-            fb_entry = self._entries[fb]
-            reason = self._run(fb_entry, time, period)
-            if reason:
-                log.error("fallback %s failed at once (%s)", fb, reason)
-                activated.remove(fb)
-                self._deactivate(fb_entry)
-                activated += self._activate_fallbacks(fb_entry, time, period, visited)
-        return activated
-
     # --------------------------------------------------------------- shutdown
     def shutdown(self) -> None:
         """Deactivate every active controller and clean every configured one up."""
         for entry in list(reversed(self._active)):
             self._deactivate(entry)
         for entry in self._entries.values():
-            if entry.controller.lifecycle_state is LifecycleState.INACTIVE:
+            if entry.state is LifecycleState.INACTIVE:
                 self._call_hook(entry, "on_cleanup")
             entry.controller.lifecycle_state = LifecycleState.FINALIZED

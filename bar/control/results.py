@@ -60,16 +60,26 @@ class FallbackEvent:
     failed: str
     reason: str
     activated: tuple[str, ...]
-    """Fallbacks now active (empty if none could be activated: those joints go limp)."""
+    """Fallbacks now in effect for it: activated now, or already active and kept (through
+    the fallbacks' own fallbacks when one could not be activated). Empty if none: the
+    joints it held are written as zero torque."""
+    deactivated: tuple[str, ...] = ()
+    """Other active controllers deactivated to make room for those fallbacks (they held
+    command interfaces a fallback needs)."""
 
 
 @dataclass(frozen=True, slots=True)
 class ControllerInfo:
-    """One row of ``list_controllers()``."""
+    """One row of ``list_controllers()``, as ros2_control's ``list_controllers`` answers."""
 
     name: str
     type: str
     state: LifecycleState
+    update_rate: float
+    """How often its ``update()`` runs, Hz (a divisor of the manager's rate)."""
     claimed_interfaces: tuple[str, ...]
+    """The command interfaces it holds: empty unless it is active."""
+    required_command_interfaces: tuple[str, ...]
+    """The command interfaces it claims when active, whatever its state."""
     required_state_interfaces: tuple[str, ...]
     fallback_controllers: tuple[str, ...]

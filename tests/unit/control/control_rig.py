@@ -68,11 +68,12 @@ def add(
     type_name: str = "test/Recording",
     fallbacks: Sequence[str] = (),
     configure: bool = True,
+    update_rate: float = 0.0,
     **params: Any,
 ) -> ControllerInterface:
     """Load ``name`` (joints default to every joint) and, unless told not to, configure it."""
     params.setdefault("joints", list(JOINTS))
-    ctrl = cm.load_controller(name, type_name, params, fallbacks)
+    ctrl = cm.load_controller(name, type_name, params, fallbacks, update_rate)
     if configure:
         assert cm.configure_controller(name) is ReturnType.OK
     return ctrl

@@ -176,6 +176,14 @@ class RaisingDeactivateController(RecordingController):
         raise ControllerExploded("deactivate exploded")
 
 
+class FailedCleanupController(RecordingController):
+    """``on_cleanup`` returns ERROR."""
+
+    def on_cleanup(self) -> ReturnType:
+        self.record("on_cleanup")
+        return ReturnType.ERROR
+
+
 class RaisingInitController(RecordingController):
     """The constructor raises (ros2_control's failing ``on_init``)."""
 
@@ -239,6 +247,7 @@ TEST_CONTROLLERS: dict[str, type[ControllerInterface]] = {
     "test/RaisingUpdate": RaisingUpdateController,
     "test/NoneReturningUpdate": NoneReturningUpdateController,
     "test/RaisingDeactivate": RaisingDeactivateController,
+    "test/FailedCleanup": FailedCleanupController,
     "test/RaisingInit": RaisingInitController,
     "test/RaisingClaim": RaisingClaimController,
     "test/Garbage": GarbageController,

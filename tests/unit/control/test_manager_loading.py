@@ -136,11 +136,32 @@ def test_configure_runs_on_configure_and_makes_the_controller_inactive(
     assert ctrl.calls == ["on_configure"]
 
 
-def test_configure_twice_is_an_error_and_does_not_rerun_the_hook(cm: ControllerManager) -> None:
+def test_configure_of_an_inactive_controller_cleans_up_then_configures(
+    cm: ControllerManager,
+) -> None:
+    # ros2_control's configure_controller on an inactive controller: on_cleanup, on_configure.
     ctrl = add(cm, "rec")
-    assert cm.configure_controller("rec") is ReturnType.ERROR
-    assert ctrl.calls == ["on_configure"]  # type: ignore[attr-defined]
+    assert cm.configure_controller("rec") is ReturnType.OK
+    assert ctrl.calls == ["on_configure", "on_cleanup", "on_configure"]  # type: ignore[attr-defined]
     assert ctrl.lifecycle_state is LifecycleState.INACTIVE
+    assert cm.switch_controller(activate=["rec"]).ok
+
+
+def test_configure_of_an_inactive_controller_whose_cleanup_fails_is_an_error(
+    cm: ControllerManager,
+) -> None:
+    ctrl = add(cm, "sticky", "test/FailedCleanup")
+    assert cm.configure_controller("sticky") is ReturnType.ERROR
+    assert ctrl.calls == ["on_configure", "on_cleanup"]  # type: ignore[attr-defined]
+    assert ctrl.lifecycle_state is LifecycleState.INACTIVE
+
+
+def test_configure_of_an_active_controller_is_refused(cm: ControllerManager) -> None:
+    ctrl = add(cm, "rec")
+    assert cm.switch_controller(activate=["rec"]).ok
+    assert cm.configure_controller("rec") is ReturnType.ERROR
+    assert ctrl.calls == ["on_configure", "on_activate"]  # type: ignore[attr-defined]
+    assert ctrl.lifecycle_state is LifecycleState.ACTIVE
 
 
 def test_configure_of_an_unknown_controller_is_an_error(cm: ControllerManager) -> None:
@@ -162,11 +183,11 @@ def test_failed_configure_leaves_the_controller_unconfigured(
 # ---------------------------------------------------------------------------- listing
 
 
-def test_list_controllers_tells_name_type_state_claims_and_fallbacks(
+def test_list_controllers_tells_name_type_state_rate_interfaces_and_fallbacks(
     cm: ControllerManager,
 ) -> None:
     add(cm, "jsb", "bar/JointStateBroadcaster")
-    add(cm, "zero", "bar/ZeroTorqueController")
+    add(cm, "zero", "bar/ZeroTorqueController", update_rate=250)
     add(cm, "part", configure=False, joints=["j1"], interfaces=["position", "damping"],
         fallbacks=["zero"])
     assert cm.switch_controller(activate=["zero", "jsb"]).ok
@@ -177,16 +198,37 @@ def test_list_controllers_tells_name_type_state_claims_and_fallbacks(
         name="jsb",
         type="bar/JointStateBroadcaster",
         state=LifecycleState.ACTIVE,
+        update_rate=500.0,
         claimed_interfaces=(),
+        required_command_interfaces=(),
         required_state_interfaces=tuple(all_state_interfaces(JOINTS)),
         fallback_controllers=(),
     )
     assert infos["zero"].state is LifecycleState.ACTIVE
+    assert infos["zero"].update_rate == 250.0
     assert infos["zero"].claimed_interfaces == tuple(all_command_interfaces(JOINTS))
+    assert infos["zero"].required_command_interfaces == tuple(all_command_interfaces(JOINTS))
     assert infos["part"].state is LifecycleState.UNCONFIGURED
     assert infos["part"].type == "test/Recording"
-    assert infos["part"].claimed_interfaces == ("j1/position", "j1/damping")
+    assert infos["part"].update_rate == 500.0
+    assert infos["part"].claimed_interfaces == (), "claimed only while active"
+    assert infos["part"].required_command_interfaces == ("j1/position", "j1/damping")
+    assert infos["part"].required_state_interfaces == tuple(all_state_interfaces(["j1"]))
     assert infos["part"].fallback_controllers == ("zero",)
+
+
+def test_claimed_interfaces_follow_activation_and_deactivation(cm: ControllerManager) -> None:
+    add(cm, "legs", joints=["j0"], interfaces=["stiffness"])
+
+    def claimed() -> tuple[str, ...]:
+        return cm.list_controllers()[0].claimed_interfaces
+
+    assert claimed() == ()
+    assert cm.switch_controller(activate=["legs"]).ok
+    assert claimed() == ("j0/stiffness",)
+    assert cm.switch_controller(deactivate=["legs"]).ok
+    assert claimed() == ()
+    assert cm.list_controllers()[0].required_command_interfaces == ("j0/stiffness",)
 
 
 def test_holds_commands_tells_mode_controllers_from_broadcasters(cm: ControllerManager) -> None:

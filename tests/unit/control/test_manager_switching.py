@@ -129,19 +129,36 @@ def test_strict_reports_every_problem_not_just_the_first(modes: ControllerManage
 # ------------------------------------------------------------------ BEST_EFFORT
 
 
-def test_best_effort_drops_unknown_names_and_does_the_rest(modes: ControllerManager) -> None:
+def test_best_effort_drops_unknown_names_to_deactivate_and_does_the_rest(
+    modes: ControllerManager,
+) -> None:
     result = modes.switch_controller(
-        activate=["ghost", "a"], deactivate=["zero", "phantom"],
-        strictness=Strictness.BEST_EFFORT,
+        activate=["a"], deactivate=["zero", "phantom"], strictness=Strictness.BEST_EFFORT,
     )
     assert not result.ok  # something was dropped
     assert result.activated == ("a",)
     assert result.deactivated == ("zero",)
-    assert set(result.errors) == {
-        "cannot activate 'ghost': no such controller",
-        "cannot deactivate 'phantom': no such controller",
-    }
+    assert result.errors == ("cannot deactivate 'phantom': no such controller",)
     assert modes.active_controllers() == ["jsb", "a"]
+
+
+@pytest.mark.parametrize(
+    "activate", [["ghost"], ["ghost", "a"], ["a", "ghost"]], ids=["alone", "first", "last"]
+)
+def test_best_effort_unknown_name_to_activate_fails_and_changes_nothing(
+    modes: ControllerManager, activate: list[str]
+) -> None:
+    # ros2_control: BEST_EFFORT deactivate [a] + activate [unknown] is an ERROR and a stays
+    # active. bar refuses whatever the order of the names: a typo must not leave only the
+    # deactivation done.
+    result = modes.switch_controller(
+        activate=activate, deactivate=["zero"], strictness=Strictness.BEST_EFFORT
+    )
+    assert not result.ok
+    assert "cannot activate 'ghost': no such controller" in result.errors
+    assert result.activated == () and result.deactivated == ()
+    assert modes.active_controllers() == ["jsb", "zero"]
+    assert JOURNAL == []
 
 
 def test_best_effort_drops_unconfigured_and_already_active_controllers(
