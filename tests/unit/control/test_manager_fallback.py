@@ -14,6 +14,7 @@ from control_rig import (
     step,
     zero_command_after_clamp,
 )
+from failing_controllers import JOURNAL
 
 from bar.control import (
     DAMPING,
@@ -297,3 +298,137 @@ def test_a_failed_controller_can_be_activated_again_by_a_switch(
     assert primary.lifecycle_state is LifecycleState.INACTIVE
     assert robot.switch_controller(activate=["primary"], deactivate=["damping"]).ok
     assert primary.lifecycle_state is LifecycleState.ACTIVE
+
+
+# ------------------------------------------------- ros2_control's update() semantics
+
+
+def test_a_fallback_list_naming_an_active_controller_keeps_it_and_activates_the_rest(
+    robot: ControllerManager, clock: Clock
+) -> None:
+    # [damping, jsb] with jsb already active: jsb stays, damping comes (not: whole list refused).
+    add(robot, "primary", "test/FailingUpdate", fallbacks=["damping", "jsb"])
+    start(robot, "primary")
+    JOURNAL.clear()
+
+    events = step(robot, clock)
+
+    assert events[0].activated == ("damping", "jsb")
+    assert robot.active_controllers() == ["jsb", "damping"]
+    assert ("jsb", "on_deactivate") not in JOURNAL and ("jsb", "on_activate") not in JOURNAL
+    assert np.array_equal(robot.table.commands, damping_command())
+
+
+def test_a_fallback_makes_room_by_deactivating_the_holder_of_its_interfaces(
+    cm: ControllerManager, clock: Clock
+) -> None:
+    add(cm, "zero", "bar/ZeroTorqueController")
+    add(cm, "damping", "bar/DampingController", fallbacks=["zero"], damping_scalar=2.5)
+    add(cm, "legs", joints=["j0", "j1"], value=0.4)
+    add(cm, "arms", "test/FailingUpdate", joints=["j2", "j3"], fallbacks=["damping"])
+    assert cm.switch_controller(activate=["legs", "arms"]).ok
+    heard: list[FallbackEvent] = []
+    cm.add_fallback_listener(heard.append)
+
+    events = step(cm, clock)
+
+    assert events == [FallbackEvent(0.0, "arms", "update returned ReturnType.ERROR",
+                                    ("damping",), ("legs",))]
+    assert heard == events
+    assert cm.active_controllers() == ["damping"], "not zero torque: damping got its joints"
+    assert states_of(cm)["legs"] == "inactive"
+    assert np.all(cm.table.commands[:, DAMPING] == 2.5)
+
+
+def test_failures_in_one_cycle_are_all_deactivated_before_their_shared_fallback(
+    cm: ControllerManager, clock: Clock
+) -> None:
+    # Both halves fall back to one whole-body damping. Handled one at a time, damping would
+    # clash with the other half still active and the chain would drop to zero torque.
+    add(cm, "zero", "bar/ZeroTorqueController")
+    add(cm, "damping", "bar/DampingController", fallbacks=["zero"], damping_scalar=2.5)
+    add(cm, "legs", "test/RaisingUpdate", joints=["j0", "j1"], fallbacks=["damping"])
+    add(cm, "arms", "test/FailingUpdate", joints=["j2", "j3"], fallbacks=["damping"])
+    assert cm.switch_controller(activate=["legs", "arms"]).ok
+    JOURNAL.clear()
+
+    events = step(cm, clock)
+
+    assert [(e.failed, e.activated, e.deactivated) for e in events] == [
+        ("legs", ("damping",), ()), ("arms", ("damping",), ()),
+    ]
+    assert cm.active_controllers() == ["damping"]
+    # damping is one of bar's controllers, so the journal holds only the test controllers.
+    hooks = [j for j in JOURNAL if j[1] != "update"]
+    assert hooks == [("legs", "on_deactivate"), ("arms", "on_deactivate")]
+    assert np.all(cm.table.commands[:, DAMPING] == 2.5)
+    assert len(cm.fallback_events) == 2
+
+
+def test_the_union_of_fallbacks_is_activated_once_in_first_asked_order(
+    cm: ControllerManager, clock: Clock
+) -> None:
+    add(cm, "legs_safe", joints=["j0", "j1"], value=0.4)
+    add(cm, "arms_safe", joints=["j2", "j3"], value=0.6)
+    add(cm, "legs", "test/FailingUpdate", joints=["j0", "j1"],
+        fallbacks=["legs_safe", "arms_safe"])
+    add(cm, "arms", "test/FailingUpdate", joints=["j2", "j3"],
+        fallbacks=["arms_safe", "legs_safe"])
+    assert cm.switch_controller(activate=["legs", "arms"]).ok
+    JOURNAL.clear()
+
+    events = step(cm, clock)
+
+    activations = [j for j in JOURNAL if j[1] == "on_activate"]
+    assert activations == [("legs_safe", "on_activate"), ("arms_safe", "on_activate")]
+    assert events[0].activated == ("legs_safe", "arms_safe")
+    assert events[1].activated == ("legs_safe", "arms_safe")
+    expected = np.clip(np.array([[0.4] * 5, [0.4] * 5, [0.6] * 5, [0.6] * 5]), *bounds())
+    assert np.array_equal(cm.table.commands, expected)
+
+
+def test_two_fallbacks_that_clash_the_later_hands_over_to_its_own(
+    cm: ControllerManager, clock: Clock
+) -> None:
+    add(cm, "zero", "bar/ZeroTorqueController", joints=["j2", "j3"])
+    add(cm, "whole_safe", value=0.4)
+    add(cm, "arms_safe", joints=["j2", "j3"], value=0.6, fallbacks=["zero"])
+    add(cm, "legs", "test/FailingUpdate", joints=["j0", "j1"], fallbacks=["whole_safe"])
+    add(cm, "arms", "test/FailingUpdate", joints=["j2", "j3"], fallbacks=["arms_safe"])
+    assert cm.switch_controller(activate=["legs", "arms"]).ok
+
+    events = step(cm, clock)
+
+    # whole_safe (asked first) wins; arms_safe's own fallback zero clashes with it too.
+    assert cm.active_controllers() == ["whole_safe"]
+    assert events[0].activated == ("whole_safe",)
+    assert events[1].activated == ()
+    assert np.array_equal(cm.table.commands, np.clip(np.full((4, 5), 0.4), *bounds()))
+
+
+def test_an_unconfigured_fallback_in_the_chain_hands_over_to_its_own_fallbacks(
+    robot: ControllerManager, clock: Clock
+) -> None:
+    # Only a primary's direct fallbacks must be configured to activate it; further down
+    # the chain an unconfigured one is skipped for its own fallbacks.
+    add(robot, "raw_fallback", configure=False, fallbacks=["damping"])
+    add(robot, "bad_fallback", "test/FailingUpdate", fallbacks=["raw_fallback"])
+    add(robot, "primary", "test/FailingUpdate", fallbacks=["bad_fallback"])
+    start(robot, "primary")
+    events = step(robot, clock)
+    assert events[0].activated == ("damping",)
+    assert robot.active_controllers() == ["jsb", "damping"]
+    assert states_of(robot)["raw_fallback"] == "unconfigured"
+    assert np.array_equal(robot.table.commands, damping_command())
+
+
+def test_a_failed_controller_listed_as_another_failures_fallback_is_not_reactivated(
+    cm: ControllerManager, clock: Clock
+) -> None:
+    add(cm, "legs_safe", joints=["j0", "j1"], value=0.4)
+    add(cm, "legs", "test/FailingUpdate", joints=["j0", "j1"], fallbacks=["legs_safe"])
+    add(cm, "arms", "test/FailingUpdate", joints=["j2", "j3"], fallbacks=["legs"])
+    assert cm.switch_controller(activate=["legs", "arms"]).ok
+    events = step(cm, clock)
+    assert cm.active_controllers() == ["legs_safe"]
+    assert events[1].activated == ()
