@@ -7,6 +7,7 @@ Every check adds :class:`~bar.errors.Problem` s and carries on, so one run of
 from __future__ import annotations
 
 import difflib
+import math
 from typing import Any
 
 from pydantic import ValidationError
@@ -16,6 +17,7 @@ from bar.config.robot import ControllerManagerSpec, ControllerSpec, RobotSpec
 from bar.config.yaml_source import KeyPath, Positions, format_path
 from bar.control import ControllerContext, ControllerRegistry, UnknownControllerType
 from bar.control.interfaces import split_interface_name
+from bar.control.switching import rate_divisor
 from bar.controllers.params import DEFER_CHECKS, ControllerParams
 from bar.errors import Problem
 from bar.transport import Bus
@@ -213,13 +215,36 @@ def lenient_controller_manager(raw: Any) -> ControllerManagerSpec:
             fallback_controllers=[f for f in fallbacks if isinstance(f, str)]
             if isinstance(fallbacks, list)
             else [],
+            update_rate=_rate_or_zero(entry.get("update_rate")),
         )
     startup = raw.get("startup_controllers")
     if startup is not None:
         startup = [s for s in startup if isinstance(s, str)] if isinstance(startup, list) else []
+    manager_rate = _rate_or_zero(raw.get("update_rate", 500.0))
+    if not manager_rate:
+        # The manager's own rate is broken (the schema says so): rates cannot be judged.
+        for spec in controllers.values():
+            spec.update_rate = 0.0
     return ControllerManagerSpec.model_construct(
-        controllers=controllers, startup_controllers=startup
+        controllers=controllers, startup_controllers=startup, update_rate=manager_rate or 500.0
     )
+
+
+def _rate_or_zero(value: Any) -> float:
+    """A usable rate from an unvalidated value (0: none, or not a number the schema accepts)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return 0.0
+    rate = float(value)
+    return rate if math.isfinite(rate) and rate > 0 else 0.0
+
+
+def check_update_rates(checker: Checker, cm: ControllerManagerSpec) -> None:
+    """Every controller's update_rate divides the manager's (it runs every k-th cycle)."""
+    for name, spec in cm.controllers.items():
+        try:
+            rate_divisor(cm.update_rate, spec.update_rate)
+        except ValueError as exc:
+            checker.add((*CM_PATH, "controllers", name, "update_rate"), str(exc))
 
 
 def check_controller_manager(
@@ -230,6 +255,7 @@ def check_controller_manager(
     robot: RobotSpec | None,
 ) -> None:
     """Fallbacks and startup controllers exist; the startup set is soft and unambiguous."""
+    check_update_rates(checker, cm)
     names = list(cm.controllers)
     for name, spec in cm.controllers.items():
         for i, fb in enumerate(spec.fallback_controllers):

@@ -106,6 +106,14 @@ class ControllerSpec(Spec):
     type: str = Field(description="Registered type name, e.g. bar/StandbyController.")
     params: dict[str, Any] = Field(default_factory=dict)
     fallback_controllers: list[str] = Field(default_factory=list)
+    update_rate: float = Field(
+        default=0.0,
+        ge=0,
+        description=(
+            "How often its update() runs, Hz: a divisor of controller_manager.update_rate "
+            "(it runs every k-th cycle). 0: the manager's rate."
+        ),
+    )
 
 
 class ControllerManagerSpec(Spec):

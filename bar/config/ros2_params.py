@@ -8,6 +8,7 @@
           fallback_controllers: [damping_controller]
     standby_controller:
       ros__parameters:
+        update_rate: 250     # optional; a divisor of the manager's rate
         joints: [...]
 
 becomes bar's ``controller_manager`` section, with every position kept so errors point
@@ -24,6 +25,8 @@ from bar.errors import Problem
 
 ROS_KEY = "ros__parameters"
 CM_ENTRY_KEYS = ("type", "fallback_controllers")
+RATE_KEY = "update_rate"
+"""A controller's own parameter that the manager, not the controller, reads."""
 WILDCARD = "/**"
 
 
@@ -117,6 +120,15 @@ def import_ros2_parameters(
             out_positions.graft(
                 positions, (own_key, ROS_KEY), (*target, "controllers", key, "params")
             )
+            if isinstance(params, dict) and RATE_KEY in params:
+                # ros2_control reads a controller's rate from its own parameters; bar keeps
+                # it beside type and fallbacks, where the manager reads it.
+                entry["params"] = {k: v for k, v in params.items() if k != RATE_KEY}
+                entry[RATE_KEY] = params[RATE_KEY]
+                out_positions.graft(
+                    positions, (own_key, ROS_KEY, RATE_KEY),
+                    (*target, "controllers", key, RATE_KEY),
+                )
             extra = [k for k in own if k != ROS_KEY]
             for k in extra:
                 problem((own_key, k), f"unknown key {k!r}; {key}'s parameters go under {ROS_KEY}:")

@@ -110,7 +110,7 @@ class ControllerManager:
         try:
             divisor = rate_divisor(self.update_rate, float(update_rate))
         except ValueError as exc:
-            raise ControllerLoadError(f"{name}: {exc}") from None
+            raise ControllerLoadError(f"{name}: update_rate {exc}") from None
         try:
             cls = self.registry.resolve(type_name)
         except BarError as exc:

@@ -65,19 +65,19 @@ def rate_divisor(manager_rate: float, rate: float) -> int:
     the manager's, or that does not divide it: a controller runs on whole manager cycles.
     """
     if not math.isfinite(rate) or rate < 0:
-        raise ValueError(f"update_rate {rate!r} must be a finite number of Hz, 0 or more")
+        raise ValueError(f"{rate!r} Hz: must be a finite number of Hz, 0 or more")
     if rate == 0:
         return 1
     if rate > manager_rate * (1 + 1e-9):
         raise ValueError(
-            f"update_rate {rate:g} Hz is above controller_manager.update_rate "
+            f"{rate:g} Hz is above controller_manager.update_rate "
             f"{manager_rate:g} Hz (a controller cannot run more often than the manager)"
         )
     k = manager_rate / rate
     divisor = round(k)
     if divisor < 1 or abs(k - divisor) > 1e-9 * k:
         raise ValueError(
-            f"update_rate {rate:g} Hz does not divide controller_manager.update_rate "
+            f"{rate:g} Hz does not divide controller_manager.update_rate "
             f"{manager_rate:g} Hz (a controller runs every k-th manager cycle; e.g. "
             f"{manager_rate / max(1, math.floor(k)):g} or {manager_rate / math.ceil(k):g} Hz)"
         )

@@ -75,7 +75,9 @@ def build_stack(
         registry or default_registry(), base_dir=loaded.path.parent,
     )
     for name, spec in cm_spec.controllers.items():
-        manager.load_controller(name, spec.type, loaded.params[name], spec.fallback_controllers)
+        manager.load_controller(
+            name, spec.type, loaded.params[name], spec.fallback_controllers, spec.update_rate
+        )
     for name in cm_spec.controllers:
         if manager.configure_controller(name) is not ReturnType.OK:
             raise StackError(f"controller {name} failed to configure; see the log above")

@@ -131,9 +131,9 @@ def test_a_slow_fallback_runs_in_the_failing_cycle_then_at_its_own_rate(
     [
         (300, "update_rate 300 Hz does not divide controller_manager.update_rate 500 Hz"),
         (1000, "update_rate 1000 Hz is above controller_manager.update_rate 500 Hz"),
-        (-1, "update_rate -1.0 must be a finite number of Hz, 0 or more"),
-        (float("nan"), "update_rate nan must be a finite number of Hz, 0 or more"),
-        (float("inf"), "update_rate inf must be a finite number of Hz, 0 or more"),
+        (-1, "update_rate -1.0 Hz: must be a finite number of Hz, 0 or more"),
+        (float("nan"), "update_rate nan Hz: must be a finite number of Hz, 0 or more"),
+        (float("inf"), "update_rate inf Hz: must be a finite number of Hz, 0 or more"),
     ],
 )
 def test_load_refuses_a_rate_that_does_not_divide_the_managers(
