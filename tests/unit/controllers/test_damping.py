@@ -38,8 +38,8 @@ def test_type_name_resolves_to_damping_controller(rig: Rig) -> None:
 def test_claims_all_five_interfaces_of_every_joint(rig: Rig) -> None:
     add_damping(rig)
     (info,) = rig.manager.list_controllers()
-    assert len(info.claimed_interfaces) == 5 * N
-    assert {name.rsplit("/", 1)[0] for name in info.claimed_interfaces} == set(JOINTS)
+    assert len(info.required_command_interfaces) == 5 * N
+    assert {name.rsplit("/", 1)[0] for name in info.required_command_interfaces} == set(JOINTS)
 
 
 def test_writes_captured_position_zero_velocity_effort_stiffness_and_per_joint_damping(

@@ -94,7 +94,7 @@ def test_type_name_resolves_to_standby_controller(rig: Rig) -> None:
 
 def test_claims_all_five_interfaces_of_every_joint(rig: Rig) -> None:
     add_standby(rig)
-    assert len(rig.manager.list_controllers()[0].claimed_interfaces) == 5 * N
+    assert len(rig.manager.list_controllers()[0].required_command_interfaces) == 5 * N
 
 
 def test_first_tick_holds_the_captured_position_with_zero_gains_so_it_never_snaps(

@@ -29,8 +29,8 @@ def test_claims_position_velocity_effort_stiffness_damping_of_every_joint(rig: R
     add_zero_torque(rig)
     (info,) = rig.manager.list_controllers()
     expected = {f"{j}/{i}" for j in JOINTS for i in COMMAND_INTERFACES}
-    assert set(info.claimed_interfaces) == expected
-    assert len(info.claimed_interfaces) == 5 * N
+    assert set(info.required_command_interfaces) == expected
+    assert len(info.required_command_interfaces) == 5 * N
     assert set(COMMAND_INTERFACES) == {"position", "velocity", "effort", "stiffness", "damping"}
 
 
