@@ -187,7 +187,7 @@ def test_params_names_types_and_defaults_match_the_seed() -> None:
     assert fields["imu_topic"].default == "/imu/data"
     assert set(fields) == {
         "joints", "default_joint_position", "action_scale", "stiffness", "damping",
-        "observation_dim", "action_dim", "imu_topic", "policy", "inputs",
+        "observation_dim", "action_dim", "imu_topic", "policy", "inputs", "base_state_topic",
     }
     assert fields["policy"].default is None  # bar additions are optional
 
