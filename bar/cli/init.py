@@ -1,38 +1,69 @@
-"""``bar init --from-mjcf MODEL.xml -o robot.yaml``: a starting robot file from any MJCF."""
+"""``bar init --from-mjcf MODEL.xml -o robot.yaml``: a starting robot file from any MJCF.
+
+MJCF or URDF (MuJoCo compiles both). It says which keyframe the standby pose comes from,
+which joints had to be clamped inside their ranges, and warns when a floating robot has no
+floor to stand on; then it validates the files it wrote, as ``bar validate`` would.
+"""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
-from bar.config.from_mjcf import write_robot_files
+from bar.config.from_mjcf import inspect_model, write_robot_files
 from bar.errors import BarError, HardwareError
 from bar.validation import validate_path
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Register the subcommand."""
-    p = sub.add_parser("init", help="write a starting robot file for an MJCF model")
-    p.add_argument("--from-mjcf", required=True, metavar="MODEL.xml")
+    p = sub.add_parser("init", help="write a starting robot file for an MJCF (or URDF) model")
+    p.add_argument("--from-mjcf", required=True, metavar="MODEL.xml",
+                   help="an MJCF file, or a URDF (MuJoCo reads both)")
     p.add_argument("-o", "--output", required=True, metavar="robot.yaml")
     p.add_argument("--name", help="robot name (default: the model file's stem)")
     p.add_argument("--base", choices=("auto", "fixed", "floating"), default="auto",
                    help="auto: floating if the model has a free joint, else fixed")
+    p.add_argument("--keyframe", metavar="NAME",
+                   help="the standing pose and initial state (default: the keyframe named "
+                        "home, stand or standing, else the first)")
     p.add_argument("--force", action="store_true", help="overwrite existing files")
     p.set_defaults(run=run)
 
 
+def _floor_warning(model: Path) -> str:
+    scenes = [p.name for p in sorted(model.parent.glob("scene*.xml")) if p != model]
+    hint = f"; {', '.join(scenes)} next to it may add one" if scenes else ""
+    return (f"warning: {model.name} has no floor (no geometry outside the robot): the floating "
+            f"robot will fall freely once released and bar sim will stop with an error{hint}")
+
+
 def run(args: argparse.Namespace) -> int:
     """Write the files, then validate them as bar validate would."""
+    model = Path(args.from_mjcf)
     try:
+        info = inspect_model(model, keyframe=args.keyframe)
         robot, chart = write_robot_files(
-            Path(args.from_mjcf), Path(args.output), args.name, args.base, args.force
+            model, Path(args.output), args.name, args.base, args.force, info=info
         )
     except (FileExistsError, ValueError) as exc:
         raise BarError(str(exc)) from None
     except HardwareError:
         raise
     print(f"wrote {robot} and {chart}")
+    if info.keyframe is not None:
+        print(f"standby pose and initial state: keyframe {info.keyframe!r} "
+              f"(keyframes: {', '.join(info.keyframes)})")
+    else:
+        print("standby pose and initial state: the model's reference pose (it has no keyframe)")
+    if info.clamped:
+        print(f"{len(info.clamped)} joint(s) start outside their range and were clamped inside "
+              "it:")
+        for line in info.clamped:
+            print(f"  {line}")
+    base = args.base if args.base != "auto" else ("floating" if info.floating else "fixed")
+    if base == "floating" and not info.has_floor:
+        print(_floor_warning(model))
     report = validate_path(robot)
     for problem in report.problems:
         print(problem)

@@ -22,6 +22,7 @@ from bar.cli.args import positive_seconds
 from bar.cli.validate import DEFAULT_CONFIG
 from bar.errors import BarError, ConfigError
 from bar.hardware import MujocoHardware
+from bar.hardware.mujoco_base import format_base, release_markers
 from bar.record import McapRecorder, plot_recording
 from bar.runtime import ControlLoop, build_stack
 from bar.runtime.remote_runner import MODES as RUNNER_MODES
@@ -132,6 +133,8 @@ def format_summary(summary: SessionSummary) -> str:
             lines.append(f"  lockstep: waited {ls['waits']}× for the runner "
                          f"({ls['wall_waiting_s']:.3f} s of wall time), {ls['timeouts']} "
                          "timeouts")
+    if summary.extra.get("base"):
+        lines.append(format_base(summary.extra["base"]))
     lines.append(f"control overruns: {summary.control_overruns}")
     pacing = summary.extra.get("pacing")
     if pacing:
@@ -198,6 +201,9 @@ def run(args: argparse.Namespace) -> int:
         loop.stop()
     if remote_runner is not None:
         summary.extra["remote_runner"] = remote_runner.summary(loop)
+    base_summary = getattr(hardware, "base_summary", None)
+    if base_summary is not None and (base := base_summary()) is not None:
+        summary.extra["base"] = base
     if not args.quiet:
         sys.stderr.write("\n")
     print(format_summary(summary))
@@ -212,7 +218,8 @@ def run(args: argparse.Namespace) -> int:
             raise BarError(f"cannot write the summary {out}: {exc}") from None
         print(f"summary: {args.summary}")
     if args.plot and record_path:
-        plot_recording(record_path, args.plot)
+        plot_recording(record_path, args.plot,
+                       markers=release_markers(summary.extra.get("base")))
         print(f"plot: {args.plot}")
     if temp_dir is not None:
         temp_dir.cleanup()

@@ -8,8 +8,13 @@ Gains are chosen from each joint's own inertia so that any model is stable from 
 run: natural frequency ω = min(2π·``stance_hz``, 0.25 / timestep) and critical damping,
 K_p = I ω², K_d = 2 I ω with I the joint's diagonal mass-matrix entry plus armature at the
 reference pose — then capped so that K_p · 1 rad stays within twice the effort limit.
-Standby goes to the model's reference pose (``qpos0``, clipped inside the limits) over
-3 s. The statechart is bar's, copied next to the robot file so it can be edited.
+Standby goes to the model's standing pose over 3 s: a keyframe (``--keyframe NAME``; by
+default the one named home, stand or standing, else the first), or the reference pose
+(``qpos0``) when the model has none — clipped inside the joint limits, and the joints that
+had to be moved are reported. The simulation starts from the same keyframe. A floating
+base gets a support (``hardware.support``) that holds it until released, and a model
+without a floor under a floating base is reported. The statechart is bar's, copied next
+to the robot file so it can be edited.
 """
 
 from __future__ import annotations
@@ -17,14 +22,16 @@ from __future__ import annotations
 import math
 import os
 import shutil
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import mujoco
 
-from bar.hardware.mujoco_model import ACTUATED_JOINTS, load_spec
+from bar.hardware.mujoco_model import ACTUATED_JOINTS, compile_spec, load_spec
 
 SHIPPED_CHART = Path(__file__).resolve().parents[2] / "statecharts" / "mode_manager.yaml"
+STANDING_KEYFRAMES = ("home", "stand", "standing")
+"""Keyframe names taken as the standing pose, in this order (case-insensitive)."""
 
 
 @dataclass
@@ -39,6 +46,47 @@ class JointInfo:
     reference: float
     stiffness: float
     damping: float
+
+
+@dataclass
+class ModelInfo:
+    """What bar init learned about a model."""
+
+    joints: list[JointInfo]
+    floating: bool
+    timestep: float
+    keyframe: str | None = None
+    """The keyframe the standby pose (and the simulation's start) comes from."""
+    keyframes: list[str] = field(default_factory=list)
+    clamped: list[str] = field(default_factory=list)
+    """Joints whose pose in the keyframe (or qpos0) was outside their range."""
+    has_floor: bool = True
+    """Whether there is any geometry outside the robot (a floor to stand on)."""
+
+
+def choose_keyframe(model: mujoco.MjModel, wanted: str | None, path: Path) -> str | None:
+    """``wanted``, else the first named like :data:`STANDING_KEYFRAMES`, else the first."""
+    names = [model.key(k).name for k in range(model.nkey)]
+    if wanted is not None:
+        if wanted not in names:
+            raise ValueError(f"--keyframe {wanted}: {path} has no keyframe of that name; its "
+                             f"keyframes: {names or 'none'}")
+        return wanted
+    for preferred in STANDING_KEYFRAMES:
+        for name in names:
+            if name.lower() == preferred:
+                return name
+    for name in names:
+        if any(p in name.lower() for p in STANDING_KEYFRAMES):
+            return name
+    # An unnamed keyframe cannot be named in the robot file: fall back to qpos0.
+    return names[0] if names and names[0] else None
+
+
+def _has_floor(model: mujoco.MjModel) -> bool:
+    """Whether any geometry is not part of a moving body tree (floor, terrain, a table)."""
+    moving = {int(model.body_rootid[int(model.jnt_bodyid[j])]) for j in range(model.njnt)}
+    return any(int(model.body_rootid[int(b)]) not in moving for b in model.geom_bodyid)
 
 
 def _efforts(model: mujoco.MjModel, default: float) -> dict[int, float]:
@@ -72,12 +120,14 @@ def inspect_model(
     default_effort: float = 100.0,
     default_velocity: float = 20.0,
     stance_hz: float = 4.0,
-) -> tuple[list[JointInfo], bool, float]:
-    """The joints of ``path``, whether it has a free joint, and its timestep."""
+    keyframe: str | None = None,
+) -> ModelInfo:
+    """The joints of ``path``, its base, timestep, standing keyframe and floor."""
     spec = load_spec(path)
-    model = spec.compile()
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
+    model = compile_spec(spec, path)
+    key = choose_keyframe(model, keyframe, path)
+    pose = model.key(key).qpos if key is not None else model.qpos0
+    clamped: list[str] = []
     efforts = _efforts(model, default_effort)
     free = int(mujoco.mjtJoint.mjJNT_FREE)
     floating = any(int(model.jnt_type[j]) == free for j in range(model.njnt))
@@ -100,14 +150,17 @@ def inspect_model(
         effort = efforts[j]
         kp = min(inertia * omega * omega, 2.0 * effort)
         kd = 2.0 * math.sqrt(kp * inertia)
-        ref = float(model.qpos0[int(model.jnt_qposadr[j])])
+        start = float(pose[int(model.jnt_qposadr[j])])
         margin = 0.02 * (upper - lower)
-        ref = min(max(ref, lower + margin), upper - margin)
+        ref = min(max(start, lower + margin), upper - margin)
         name = model.joint(j).name or f"joint_{j}"
+        if not lower <= start <= upper:
+            clamped.append(f"{name} {start:.4g} outside [{lower:.4g}, {upper:.4g}] → {ref:.4g}")
         joints.append(JointInfo(name, lower, upper, effort,
                                 default_velocity if hinge else default_velocity / 10,
                                 ref, kp, kd))
-    return joints, floating, dt
+    keys = [model.key(k).name for k in range(model.nkey)]
+    return ModelInfo(joints, floating, dt, key, keys, clamped, _has_floor(model))
 
 
 def _round(x: float, digits: int = 4) -> float:
@@ -133,21 +186,26 @@ def robot_yaml(
     base: str = "auto",
     default_effort: float = 100.0,
     default_velocity: float = 20.0,
+    keyframe: str | None = None,
+    info: ModelInfo | None = None,
 ) -> tuple[str, Path]:
     """The robot file's text and the chart file it refers to (next to ``out``)."""
-    joints, floating, dt = inspect_model(model_path, default_effort, default_velocity)
+    if info is None:
+        info = inspect_model(model_path, default_effort, default_velocity, keyframe=keyframe)
+    joints = info.joints
     if not joints:
         raise ValueError(f"{model_path} has no hinge or slide joints to control")
     if base == "auto":
-        base = "floating" if floating else "fixed"
-    rate = update_rate_for(dt)
+        base = "floating" if info.floating else "fixed"
+    rate = update_rate_for(info.timestep)
     names = [j.name for j in joints]
     kp = [j.stiffness for j in joints]
     kd = [j.damping for j in joints]
     ref = [j.reference for j in joints]
-    model_ref = os.path.relpath(model_path.resolve(), out.resolve().parent)
-    if model_ref.startswith(os.pardir + os.sep + os.pardir):
-        model_ref = str(model_path.resolve())  # far away: an absolute path reads better
+    try:  # relative to the robot file, so that the two can move together
+        model_ref = os.path.relpath(model_path.resolve(), out.resolve().parent)
+    except ValueError:  # another drive (Windows): only an absolute path works
+        model_ref = str(model_path.resolve())
     chart = out.with_name(f"{out.stem}_statechart.yaml")
     lines = [
         f"# {name}: generated by `bar init --from-mjcf {model_path.name}`.",
@@ -171,6 +229,17 @@ def robot_yaml(
         "  type: mujoco",
         f"  model: {model_ref}",
         f"  base: {base}",
+    ]
+    if info.keyframe is not None:
+        lines.append(f"  keyframe: {info.keyframe}  # the initial state and the standby pose")
+    if base == "floating":
+        lines += [
+            "  # A simulated gantry: holds the base at its start until released by a script",
+            "  # entry (5.0:release) or on entering one of these states, e.g. [locomotion]",
+            "  # once a trained policy keeps the robot up.",
+            "  support: {type: weld, release_on_states: []}",
+        ]
+    lines += [
         "",
         "mode_manager:",
         f"  statechart: {chart.name}",
@@ -198,7 +267,7 @@ def robot_yaml(
         f"        target_stiffness: {_vector(kp)}",
         f"        target_damping: {_vector(kd)}",
         "        segment_durations: [3.0]",
-        "        # The model's reference pose (qpos0), inside the joint limits.",
+        f"        # {_pose_source(info)}, inside the joint limits.",
         f"        pose_segment_0: {_vector(ref)}",
         "    rl_policy_controller:",
         "      type: bar/RLPolicyController",
@@ -219,12 +288,19 @@ def robot_yaml(
     return "\n".join(lines), chart
 
 
+def _pose_source(info: ModelInfo) -> str:
+    if info.keyframe is None:
+        return "The model's reference pose (qpos0; it has no keyframe)"
+    return f"The model's keyframe {info.keyframe!r}"
+
+
 def write_robot_files(
     model_path: Path, out: Path, name: str | None = None, base: str = "auto",
-    force: bool = False,
+    force: bool = False, keyframe: str | None = None, info: ModelInfo | None = None,
 ) -> tuple[Path, Path]:
     """Write the robot file and its statechart; refuse to overwrite unless ``force``."""
-    text, chart = robot_yaml(model_path, out, name or model_path.stem, base)
+    text, chart = robot_yaml(model_path, out, name or model_path.stem, base,
+                             keyframe=keyframe, info=info)
     for path in (out, chart):
         if path.exists() and not force:
             raise FileExistsError(f"{path} exists; pass --force to overwrite it")
@@ -234,4 +310,5 @@ def write_robot_files(
     return out, chart
 
 
-__all__ = ["JointInfo", "inspect_model", "robot_yaml", "update_rate_for", "write_robot_files"]
+__all__ = ["STANDING_KEYFRAMES", "JointInfo", "ModelInfo", "choose_keyframe", "inspect_model",
+           "robot_yaml", "update_rate_for", "write_robot_files"]

@@ -8,13 +8,20 @@ velocities, the applied torques and the IMU (orientation, gyro, accelerometer se
 the IMU site; when the model has none, the base body's orientation relative to the one it
 had at start, and its free joint's angular velocity).
 
+The initial state is the model's ``keyframe`` (or its reference pose), with every robot
+joint clamped inside its range (MuJoCo would otherwise push it back violently on the first
+step). A floating base is watched (:mod:`bar.hardware.mujoco_base`): its height, tilt and
+displacement go in the run summary, and a ``support`` holds it until released.
+
 A simulation that goes unstable (a non-finite state, or MuJoCo's bad-acceleration reset)
 is never hidden: from then on ``read`` reports NaN, which the safety monitor turns into a
-fault, and ``diverged`` says what happened and when.
+fault, and ``diverged`` says what happened and when. A floating base in free fall (no
+floor) ends the run the same way, with its own message.
 """
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -29,13 +36,30 @@ from bar.control.interfaces import DAMPING, EFFORT, POSITION, STIFFNESS, VELOCIT
 from bar.control.limits import JointLimits
 from bar.errors import HardwareError
 from bar.hardware.base import HardwareState
+from bar.hardware.mujoco_base import BaseWatch
 from bar.hardware.mujoco_model import ModelError, load_model
+
+log = logging.getLogger(__name__)
 
 INSTABILITY_WARNINGS = tuple(
     int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
                      mujoco.mjtWarning.mjWARN_BADQACC)
 )
 """MuJoCo resets the simulation when it sees these; for bar they mean it went unstable."""
+
+
+class SupportSpec(BaseModel):
+    """``hardware.support``: a simulated gantry for a floating base (see docs/sim.md)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    type: Literal["weld"] = Field(
+        default="weld", description="weld: the base held at its starting pose until released."
+    )
+    release_on_states: list[str] = Field(
+        default_factory=list,
+        description="Release when the statechart enters one of these states (bar sim).",
+    )
 
 
 class MujocoHardwareSpec(BaseModel):
@@ -55,6 +79,9 @@ class MujocoHardwareSpec(BaseModel):
         default=None, gt=0, description="Physics step (s); default: the model's."
     )
     keyframe: str | None = Field(default=None, description="Initial state from this keyframe.")
+    support: SupportSpec | None = Field(
+        default=None, description="Hold the floating base until released; null = none."
+    )
     imu_orientation_sensor: str = "imu_quat"
     imu_gyro_sensor: str = "imu_gyro"
     imu_accelerometer_sensor: str = "imu_acc"
@@ -103,30 +130,34 @@ class MujocoHardware:
     ) -> None:
         self.spec = spec
         self.path = spec.model_path(base_dir)
-        loaded = load_model(self.path, joints, spec.base, spec.base_body, spec.timestep)
+        loaded = load_model(self.path, joints, spec.base, spec.base_body, spec.timestep,
+                            support=spec.support is not None)
         self.model = loaded.model
         self.data = mujoco.MjData(self.model)
         self.floating = loaded.floating
         self.base_body = loaded.base_body
+        self._qpos_index = loaded.qpos_index
+        self._dof_index = loaded.dof_index
+        self.joint_names: Sequence[str] = tuple(j.name for j in joints)
         if spec.keyframe is not None:
             try:
                 key = self.model.key(spec.keyframe).id
             except KeyError:
-                raise ModelError(f"keyframe {spec.keyframe!r} is not in {self.path}") from None
+                known = [self.model.key(k).name for k in range(self.model.nkey)]
+                raise ModelError(f"keyframe {spec.keyframe!r} is not in {self.path}; its "
+                                 f"keyframes: {known}") from None
             mujoco.mj_resetDataKeyframe(self.model, self.data, key)
+        self.clamped = self._clamp_into_ranges()
         mujoco.mj_forward(self.model, self.data)
-        self.joint_names: Sequence[str] = tuple(j.name for j in joints)
         n = len(joints)
         self.state = HardwareState.zeros(n)
-        self._qpos_index = loaded.qpos_index
-        self._dof_index = loaded.dof_index
         self._bias_kp = self.model.actuator_biasprm[:, 1]
         self._bias_kd = self.model.actuator_biasprm[:, 2]
         self._scratch = np.zeros(n)
         self._nstep = 0
         self._period = 0.0
         self.time = 0.0
-        self.diverged = ""
+        self._unstable = ""
         self._instability = [self.data.warning[w] for w in INSTABILITY_WARNINGS]
         self._instability_seen = self._instability_count()
         self._sensors = self._find_imu_sensors()
@@ -144,7 +175,46 @@ class MujocoHardware:
         # many models' root frames are not z-up (dm_control's CMU humanoid lies on its side).
         self._base_inverse = np.zeros(4)
         mujoco.mju_negQuat(self._base_inverse, self.data.xquat[self._body_id])
+        self.base: BaseWatch | None = None
+        if self.floating:
+            self.base = BaseWatch(self.model, self.data, self._body_id, loaded.support_id)
+            self.base.start()
         self.viewer: object | None = None
+
+    def _clamp_into_ranges(self) -> list[str]:
+        """Put every limited robot joint inside its range; the ones moved, for the log."""
+        m, qpos = self.model, self.data.qpos
+        moved: list[str] = []
+        for name, adr in zip(self.joint_names, self._qpos_index, strict=True):
+            j = m.joint(name).id
+            if not m.jnt_limited[j]:
+                continue
+            lo, hi = (float(x) for x in m.jnt_range[j])
+            q = float(qpos[adr])
+            if not lo <= q <= hi:
+                qpos[adr] = min(max(q, lo), hi)
+                moved.append(f"{name} {q:.3g} → {qpos[adr]:.3g}")
+        if moved:
+            log.warning("%s: %d joint(s) started outside their range and were clamped into "
+                        "it: %s", self.path.name, len(moved), ", ".join(moved))
+        return moved
+
+    @property
+    def diverged(self) -> str:
+        """Why the simulation cannot go on (unstable, or a free fall), or ``""``."""
+        if self._unstable:
+            return self._unstable
+        return self.base.free_fall if self.base is not None else ""
+
+    def release_support(self, t: float, by: str) -> str:
+        """Let go of the floating base's support (once); what happened."""
+        if self.base is None:
+            return "no support to release: the base is fixed"
+        return self.base.release(t, by)
+
+    def base_summary(self) -> dict[str, object] | None:
+        """The run summary's ``base`` object (floating bases only)."""
+        return self.base.summary() if self.base is not None else None
 
     def _find_imu_sensors(self) -> tuple[slice, slice, slice] | None:
         s = self.spec
@@ -176,7 +246,7 @@ class MujocoHardware:
     def read(self, time: float) -> None:
         """Joint state, applied torques and IMU into ``state``."""
         s = self.state
-        if self.diverged:
+        if self._unstable:
             s.position.fill(math.nan)
             s.velocity.fill(math.nan)
             s.last_update.fill(time)
@@ -210,7 +280,7 @@ class MujocoHardware:
         if period != self._period:
             self._nstep = self.substeps(period)
             self._period = period
-        if self.diverged:
+        if self._unstable:
             return
         mujoco.mj_step(self.model, self.data, nstep=self._nstep)
         self.time += period
@@ -219,10 +289,12 @@ class MujocoHardware:
         # Velocities blow up first; a non-finite position then reaches the safety monitor.
         if bad != self._instability_seen or not math.isfinite(float(np.add.reduce(d.qvel))):
             self._instability_seen = bad
-            self.diverged = (
+            self._unstable = (
                 f"the simulation became unstable at t = {self.time:.3f} s "
                 "(non-finite or huge state: MuJoCo reset it)"
             )
+        elif self.base is not None:
+            self.base.update(self.time)
 
     def stop(self) -> None:
         """Zero the actuators; close the viewer if one is open."""

@@ -8,6 +8,12 @@ affine bias makes MuJoCo itself apply the MIT law at every physics step:
 
 which is exactly tau = kp (q* − q) + kd (dq* − dq) + tau_ff, evaluated with the q and dq of
 every step (and, with the implicit integrators, with the damping term treated implicitly).
+
+Changing the base (removing the model's free joint for ``fixed``, adding one for
+``floating``) rewrites every keyframe to the new ``qpos``/``qvel`` layout, and keyframe
+controls and activations are dropped (the model's actuators are replaced), so the model
+always compiles with its keyframes. A ``support`` adds a weld (equality constraint) from
+the base body to the world, active at start; see :mod:`bar.hardware.mujoco_support`.
 """
 
 from __future__ import annotations
@@ -39,16 +45,40 @@ class LoadedModel:
     dof_index: NDArray[np.intp]
     floating: bool
     base_body: str
+    support_id: int | None = None
+    """The support weld's equality id, when one was added."""
+
+
+SUPPORT_NAME = "bar_support"
 
 
 def load_spec(path: Path) -> mujoco.MjSpec:
-    """Parse an MJCF file; a clear :class:`ModelError` if it is missing or invalid."""
+    """Parse an MJCF (or URDF) file; a clear :class:`ModelError` if it is missing or invalid."""
     if not path.is_file():
         raise ModelError(f"MuJoCo model {path} does not exist")
     try:
-        return mujoco.MjSpec.from_file(str(path))
+        spec = mujoco.MjSpec.from_file(str(path))
     except Exception as exc:  # mujoco raises ValueError with the parser's message
-        raise ModelError(f"MuJoCo model {path} cannot be read: {exc}") from None
+        raise ModelError(f"MuJoCo model {path} cannot be read: {exc}{_hint(path)}") from None
+    # MuJoCo's URDF reader fuses bodies without joints into their parents (the root link into
+    # the world); bar needs the base body to stay, so that it can be fixed, floated or held.
+    spec.compiler.fusestatic = False
+    return spec
+
+
+def _hint(path: Path) -> str:
+    if path.suffix.lower() == ".urdf" and "package://" in path.read_text(errors="replace"):
+        return (" (the URDF names meshes by package:// paths, which MuJoCo cannot resolve: "
+                "make them relative to the URDF file, or convert it to MJCF first)")
+    return ""
+
+
+def compile_spec(spec: mujoco.MjSpec, path: Path) -> mujoco.MjModel:
+    """Compile ``spec``; a clear :class:`ModelError` naming ``path`` if it does not."""
+    try:
+        return spec.compile()
+    except Exception as exc:
+        raise ModelError(f"MuJoCo model {path} does not compile: {exc}{_hint(path)}") from None
 
 
 def model_joint_names(spec: mujoco.MjSpec) -> list[str]:
@@ -76,6 +106,7 @@ def load_model(
     base: str,
     base_body: str | None = None,
     timestep: float | None = None,
+    support: bool = False,
 ) -> LoadedModel:
     """Compile ``path`` for a robot whose joints are ``joints`` (matched by name)."""
     spec = load_spec(path)
@@ -89,13 +120,7 @@ def load_model(
             f"{missing}; joints of the model not in the robot: {extra}"
         )
     body = root_body(spec, base_body)
-    has_free = any(j.type == mujoco.mjtJoint.mjJNT_FREE for j in spec.joints)
-    if base == "floating" and not has_free:
-        body.add_freejoint()
-    elif base == "fixed" and has_free:
-        for j in list(spec.joints):
-            if j.type == mujoco.mjtJoint.mjJNT_FREE:
-                spec.delete(j)
+    set_base(spec, body, base, path)
     for actuator in list(spec.actuators):
         spec.delete(actuator)
     for lim in joints:
@@ -112,12 +137,65 @@ def load_model(
         act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
         act.forcerange = np.array([-lim.effort_max, lim.effort_max])
         act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+    if support:
+        if base != "floating":
+            raise ModelError("hardware.support holds a floating base; this robot's base is "
+                             "fixed (set hardware.base: floating, or remove the support)")
+        weld = spec.add_equality()
+        weld.name = SUPPORT_NAME
+        weld.type = mujoco.mjtEq.mjEQ_WELD
+        weld.objtype = mujoco.mjtObj.mjOBJ_BODY
+        weld.name1 = body.name
+        weld.name2 = "world"
+        weld.active = True
     if timestep is not None:
         spec.option.timestep = timestep
-    try:
-        model = spec.compile()
-    except Exception as exc:
-        raise ModelError(f"MuJoCo model {path} does not compile: {exc}") from None
+    model = compile_spec(spec, path)
     qpos = np.array([model.joint(n).qposadr[0] for n in wanted], dtype=np.intp)
     dof = np.array([model.joint(n).dofadr[0] for n in wanted], dtype=np.intp)
-    return LoadedModel(model, qpos, dof, base == "floating", body.name)
+    support_id = model.equality(SUPPORT_NAME).id if support else None
+    return LoadedModel(model, qpos, dof, base == "floating", body.name, support_id)
+
+
+def _free_joints(spec: mujoco.MjSpec) -> list[mujoco.MjsJoint]:
+    return [j for j in spec.joints if j.type == mujoco.mjtJoint.mjJNT_FREE]
+
+
+def set_base(spec: mujoco.MjSpec, body: mujoco.MjsBody, base: str, path: Path) -> None:
+    """Make ``body`` floating (add a free joint) or fixed (remove free joints), keyframes too.
+
+    Keyframes are rewritten from the compiled original, so that partial ones (shorter than
+    ``nq``) are filled the way MuJoCo fills them; a free joint added to the base starts at
+    the body's pose in the file.
+    """
+    free = [j for j in spec.joints if j.type == mujoco.mjtJoint.mjJNT_FREE]
+    add = base == "floating" and not free
+    remove = base == "fixed" and bool(free)
+    keys: list[tuple[NDArray[np.float64], NDArray[np.float64]]] = []
+    if spec.keys:
+        original = compile_spec(spec, path)
+        keep_q = np.ones(original.nq, dtype=bool)
+        keep_v = np.ones(original.nv, dtype=bool)
+        for j in range(original.njnt):
+            if remove and int(original.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_FREE):
+                q0, v0 = int(original.jnt_qposadr[j]), int(original.jnt_dofadr[j])
+                keep_q[q0:q0 + 7] = False
+                keep_v[v0:v0 + 6] = False
+        # The base is the first body with joints, so an added free joint comes first.
+        pose = np.r_[np.asarray(body.pos, dtype=float), np.asarray(body.quat, dtype=float)]
+        for k in range(len(spec.keys)):
+            qpos, qvel = original.key_qpos[k][keep_q], original.key_qvel[k][keep_v]
+            if add:
+                qpos, qvel = np.r_[pose, qpos], np.r_[np.zeros(6), qvel]
+            keys.append((qpos, qvel))
+    # Joints first: MuJoCo checks keyframe sizes when the spec changes.
+    if add:
+        body.add_freejoint()
+    elif remove:
+        for j in free:
+            spec.delete(j)
+    for key, (qpos, qvel) in zip(spec.keys, keys, strict=True):
+        key.qpos = qpos.tolist()
+        key.qvel = qvel.tolist()
+        key.ctrl = []  # the model's actuators are replaced by bar's
+        key.act = []

@@ -52,9 +52,14 @@ def mode_bands(
 
 
 def plot_recording(
-    path: str | Path, out: str | Path, joints: Sequence[str] | None = None, max_joints: int = 8
+    path: str | Path, out: str | Path, joints: Sequence[str] | None = None, max_joints: int = 8,
+    markers: Sequence[tuple[float, str]] = (),
 ) -> Path:
-    """Draw ``path`` to a PNG at ``out``; return ``out``."""
+    """Draw ``path`` to a PNG at ``out``; return ``out``.
+
+    ``markers`` are moments drawn as labelled vertical lines on every panel (``bar sim``
+    marks when the simulated support was released).
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -89,6 +94,8 @@ def plot_recording(
         ax.plot(t_q, q[:, j], color="black", lw=1.2, label="measured")
         if len(t_r) and ref_names == names:
             ax.plot(t_r, ref[:, j], color="#d32f2f", lw=1.0, ls="--", label="reference")
+        for t_mark, label in markers:
+            ax.axvline(t_mark, color="#e65100", lw=1.2, ls=":", label=label)
         ax.set_title(names[j], fontsize=9)
         ax.set_ylabel("rad", fontsize=8)
         ax.tick_params(labelsize=8)

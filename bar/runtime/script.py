@@ -7,13 +7,19 @@ since start in ``bar run``). Actions:
   through the trigger service, as ``bar mode INTENT`` would;
 * ``joy:B[+B...]`` — press those gamepad buttons (indices) for 0.1 s, e.g. ``joy:4+0``;
 * ``fault:KIND`` — inject a safety fault (``tilt``, ``position_limit``, ``motor_fault``, or
-  any word) until ``clear[:KIND]``.
+  any word) until ``clear[:KIND]``;
+* ``release`` — let go of the simulated support of a floating base (``hardware.support``).
+
+The runner also applies the support's rule: with ``hardware.support.release_on_states``,
+the support is released on the first tick the statechart is in one of those states (or
+inside one of them, for a compound state).
 """
 
 from __future__ import annotations
 
 import logging
 from dataclasses import dataclass, field
+from typing import Any
 
 from bar.errors import BarError
 from bar.modes.spec import Intent
@@ -36,7 +42,7 @@ class ScriptEvent:
 
     t: float
     action: str
-    """``intent``, ``joy``, ``fault`` or ``clear``."""
+    """``intent``, ``joy``, ``fault``, ``clear`` or ``release``."""
     arg: str = ""
     buttons: tuple[int, ...] = ()
 
@@ -80,10 +86,12 @@ def parse_script(text: str) -> list[ScriptEvent]:
             events.append(ScriptEvent(t, "fault", arg))
         elif kind == "clear":
             events.append(ScriptEvent(t, "clear", arg))
+        elif kind == "release" and not arg:
+            events.append(ScriptEvent(t, "release"))
         else:
             raise ScriptError(
                 f"script entry {raw!r}: unknown action {rest!r}; use an intent "
-                f"({', '.join(INTENTS)}), joy:B+B, fault:KIND or clear[:KIND]"
+                f"({', '.join(INTENTS)}), joy:B+B, fault:KIND, clear[:KIND] or release"
             )
     return sorted(events, key=lambda e: e.t)
 
@@ -106,10 +114,12 @@ class ScriptRunner:
     results: list[ScriptResult] = field(default_factory=list)
     _next: int = 0
     _release_at: float | None = None
+    _release_states: frozenset[str] = frozenset()
 
     def __post_init__(self) -> None:
         bus = self.stack.bus
         self._joy = bus.publisher("/joy")
+        self._release_states = release_states(self.stack)
 
     @property
     def done(self) -> bool:
@@ -121,6 +131,11 @@ class ScriptRunner:
         if self._release_at is not None and t >= self._release_at:
             self._joy.publish(Joy(Header(t), [0.0] * 8, [0] * JOY_BUTTONS))
             self._release_at = None
+        if self._release_states and self.stack.mode_manager.state in self._release_states:
+            self._release_states = frozenset()
+            state = self.stack.mode_manager.state
+            message = _hardware_release(self.stack.hardware, t, f"entered {state}")
+            log.info("t = %.3f s: %s", t, message)
         while self._next < len(self.events) and self.events[self._next].t <= t + 1e-9:
             event = self.events[self._next]
             self._next += 1
@@ -139,5 +154,35 @@ class ScriptRunner:
         if event.action == "fault":
             stack.safety.inject(event.arg)
             return f"fault {event.arg} injected"
+        if event.action == "release":
+            return _hardware_release(stack.hardware, t, "script")
         stack.safety.clear_injected(event.arg or None)
         return f"cleared {event.arg or 'all injected faults'}"
+
+
+def _hardware_release(hardware: Any, t: float, by: str) -> str:
+    release = getattr(hardware, "release_support", None)
+    if release is None:
+        return "refused: release needs simulated hardware with a support (hardware.support)"
+    return str(release(t, by))
+
+
+def release_states(stack: Stack) -> frozenset[str]:
+    """The leaf states whose entry releases the support (``hardware.support`` rule).
+
+    Raises :class:`ScriptError` naming a state the statechart does not have.
+    """
+    support = getattr(stack.loaded.config.hardware, "support", None)
+    named = list(getattr(support, "release_on_states", None) or [])
+    chart = stack.chart
+    unknown = [s for s in named if s not in chart.states]
+    if unknown:
+        raise ScriptError(
+            f"hardware.support.release_on_states: {unknown} are not states of the statechart "
+            f"(its states: {sorted(chart.states)})"
+        )
+    leaves: set[str] = set()
+    for sid in named:
+        leaves.add(sid)
+        leaves.update(chart.descendants(sid))
+    return frozenset(leaves)
