@@ -6,10 +6,13 @@ project's); a test whose wheel is missing skips and says which wheel and where i
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import subprocess
 import sys
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -40,9 +43,23 @@ def run_bar(*args: str, timeout: float = 300.0) -> subprocess.CompletedProcess[s
                           cwd=ROOT)
 
 
-def init(model: Path, robot: Path, *extra: str) -> subprocess.CompletedProcess[str]:
-    """``bar init`` that must succeed."""
-    made = run_bar("init", "--from-mjcf", str(model), "-o", str(robot), *extra)
+@dataclass
+class Made:
+    """What an in-process ``bar init`` printed."""
+
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+def init(model: Path, robot: Path, *extra: str) -> Made:
+    """``bar init`` that must succeed: the real command, in this process (saves a start-up)."""
+    from bar.cli.main import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(["init", "--from-mjcf", str(model), "-o", str(robot), *extra])
+    made = Made(code, out.getvalue(), err.getvalue())
     assert made.returncode == 0, made.stdout + made.stderr
     return made
 

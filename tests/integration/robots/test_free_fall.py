@@ -21,11 +21,3 @@ def test_a_robot_file_without_a_floor_is_warned_about_and_its_free_fall_fails_th
     assert summary["sim_time_s"] < 4.0, "the run ends when the fall is seen"
     assert summary["standby_pose_error_rad"] is None
 
-
-def test_the_same_robot_on_its_floor_does_not_fall_while_held(menagerie: Path,
-                                                              tmp_path: Path) -> None:
-    robot = tmp_path / "g1.yaml"
-    made = init(menagerie / "unitree_g1" / "scene.xml", robot)
-    assert "has no floor" not in made.stdout
-    ran, summary = sim(robot, "0.3:damp,1.0:quit")
-    assert ran.returncode == 0 and summary["extra"]["base"]["fell"] is False

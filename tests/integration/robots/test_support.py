@@ -11,12 +11,13 @@ SHORT = "0.3:damp,0.6:load,3.8:quit"
 """Soft, damping, standby (3 s), quit: the bring-up, cheaply."""
 
 
+# Apptronik Apollo passes too, but costs as much as the rest together (its meshes): it is
+# left out of the suite; docs/sim.md lists what was tried.
 @pytest.mark.parametrize("model", [
     "menagerie:unitree_g1/scene.xml",
     "menagerie:unitree_h1/scene.xml",
     "menagerie:booster_t1/scene.xml",
     "menagerie:berkeley_humanoid/scene.xml",
-    "menagerie:apptronik_apollo/scene.xml",
     "menagerie:robotis_op3/scene.xml",
     "mjlab:unitree_go1/xmls/go1.xml",
 ])
@@ -26,8 +27,9 @@ def test_a_real_floating_robot_is_held_and_reaches_standby(
     source, _, rel = model.partition(":")
     path = (menagerie if source == "menagerie" else mjlab_robots) / rel
     robot = tmp_path / "robot.yaml"
-    init(path, robot)
+    made = init(path, robot)
     assert "support: {type: weld" in robot.read_text()
+    assert "has no floor" in made.stdout if source == "mjlab" else "no floor" not in made.stdout
     ran, summary = sim(robot, SHORT)
     assert ran.returncode == 0, ran.stdout
     assert [t["to"] for t in summary["transitions"]] == ["damping", "standby", "finished"]
