@@ -52,12 +52,13 @@ def test_a_fixed_base_arm_reaches_its_reference_pose(tmp_path: Path) -> None:
     assert summary["standby_pose_error_rad"] < 0.05
 
 
-def test_a_free_floating_humanoid_runs_and_its_fall_is_a_safety_fault(tmp_path: Path) -> None:
+def test_a_free_floating_humanoid_is_held_by_its_support(tmp_path: Path) -> None:
     summary = _init_and_sim(GYM_ASSETS / "humanoid.xml", tmp_path)
     robot = (tmp_path / "humanoid.yaml").read_text()
     assert "base: floating" in robot and robot.count("position_limits") == 17
-    assert summary["safety_events"], "an unsupported humanoid falls over: tilt"
-    assert summary["final_state"] in ("damping", "finished")
+    assert "support: {type: weld" in robot
+    assert summary["extra"]["base"]["fell"] is False, "bar init holds a floating base"
+    assert summary["final_state"] == "finished"
 
 
 def test_a_model_with_56_joints_from_dm_control(cmu_humanoid: Path, tmp_path: Path) -> None:
