@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 from robot_models import init, run_bar, sim, yaml_vector
 
+from bar.hardware import MujocoHardware
 from bar.runtime.stack import make_hardware
 from bar.validation import validate_path
 
@@ -80,4 +81,4 @@ def test_joints_outside_their_range_start_clamped_inside_it(mjlab_robots: Path,
     upper = np.array([lim.position_max for lim in limits])
     q = hardware.state.position
     assert np.all(q >= lower - 1e-9) and np.all(q <= upper + 1e-9)
-    assert len(getattr(hardware, "clamped")) == 4
+    assert isinstance(hardware, MujocoHardware) and len(hardware.clamped) == 4
