@@ -120,9 +120,14 @@ def load_model(
             f"{missing}; joints of the model not in the robot: {extra}"
         )
     body = root_body(spec, base_body)
-    set_base(spec, body, base, path)
+    # The model's actuators go first: keyframe controls go with them, and MuJoCo (4.0)
+    # silently keeps actuators deleted after a keyframe's qpos has been rewritten.
+    for key in spec.keys:
+        key.ctrl = []
+        key.act = []
     for actuator in list(spec.actuators):
         spec.delete(actuator)
+    set_base(spec, body, base, path)
     for lim in joints:
         act = spec.add_actuator()
         act.name = f"bar_mit_{lim.name}"
@@ -151,6 +156,9 @@ def load_model(
     if timestep is not None:
         spec.option.timestep = timestep
     model = compile_spec(spec, path)
+    if model.nu != len(joints):  # the MIT actuators must be the only ones
+        raise ModelError(f"{path}: {model.nu} actuators after replacing the model's, expected "
+                         f"{len(joints)} (please report this as a bar bug)")
     qpos = np.array([model.joint(n).qposadr[0] for n in wanted], dtype=np.intp)
     dof = np.array([model.joint(n).dofadr[0] for n in wanted], dtype=np.intp)
     support_id = model.equality(SUPPORT_NAME).id if support else None
@@ -197,5 +205,3 @@ def set_base(spec: mujoco.MjSpec, body: mujoco.MjsBody, base: str, path: Path) -
     for key, (qpos, qvel) in zip(spec.keys, keys, strict=True):
         key.qpos = qpos.tolist()
         key.qvel = qvel.tolist()
-        key.ctrl = []  # the model's actuators are replaced by bar's
-        key.act = []

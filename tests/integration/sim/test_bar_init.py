@@ -58,7 +58,8 @@ def test_a_free_floating_humanoid_is_held_by_its_support(tmp_path: Path) -> None
     assert "base: floating" in robot and robot.count("position_limits") == 17
     assert "support: {type: weld" in robot
     assert summary["extra"]["base"]["fell"] is False, "bar init holds a floating base"
-    assert summary["final_state"] == "finished"
+    assert [t["to"] for t in summary["transitions"]][:3] == ["damping", "standby", "locomotion"]
+    assert summary["safety_events"] == []
 
 
 def test_a_model_with_56_joints_from_dm_control(cmu_humanoid: Path, tmp_path: Path) -> None:
