@@ -57,8 +57,8 @@ def chart_path(loaded: LoadedConfig) -> Path:
 
 def _check_policies(checker: Checker, loaded: LoadedConfig) -> None:
     """ONNX policies against their controllers, the robot and the control rate."""
+    from bar.config.policy_runner import runner_problems
     from bar.controllers.rl_policy import RLPolicyParams, onnx_problems
-    from bar.policy.runner import runner_problems
 
     rate = loaded.config.controller_manager.update_rate
     for name, params in loaded.params.items():

@@ -128,11 +128,12 @@ def _inspect(path: Path, config: str | None) -> dict[str, Any]:
 
 
 def _disagreements(path: Path, config: str) -> list[str]:
+    from bar.config.policy_runner import runner_target
     from bar.controllers.rl_policy import RLPolicyParams, onnx_problems
     from bar.policy.checks import robot_problems, tick_problem
     from bar.policy.engine import load_metadata
-    from bar.policy.runner import _remote_params, metadata_problems
     from bar.policy.runner_spec import PolicyRunnerSpec
+    from bar.policy.runner_target import target_problems
     from bar.validation import validate_path
 
     report = validate_path(config)
@@ -161,12 +162,12 @@ def _disagreements(path: Path, config: str) -> list[str]:
                 for key, msg in onnx_problems(params, loaded.path.parent, rate, name)]
     spec = loaded.config.policy_runner or PolicyRunnerSpec()
     try:
-        params = _remote_params(loaded, spec)
+        target = runner_target(loaded, spec)
     except BarError as exc:
         out.append(f"policy_runner: {exc}")
     else:
         out += [f"policy_runner ({spec.controller}): {msg}"
-                for key, msg in metadata_problems(loaded, spec, params, path, reading)
+                for key, msg in target_problems(target, path, reading)
                 if key == "controller" or "stale" in msg]
     return list(dict.fromkeys(out))
 
@@ -326,7 +327,7 @@ def run_attach(args: argparse.Namespace) -> int:
 # --------------------------------------------------------------------------- run
 def run_run(args: argparse.Namespace) -> int:
     """The runner process: until SIGINT/SIGTERM (or --duration), then a JSON summary."""
-    from bar.policy.runner import alive_name, make_runner
+    from bar.runtime.runner import alive_name, make_runner
     from bar.transport import Bus
     from bar.transport.zenoh_bridge import ZenohBridge
     from bar.validation import validate_path
@@ -349,7 +350,7 @@ def run_run(args: argparse.Namespace) -> int:
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
     bridge.open()
     try:
-        bridge.declare_alive(alive_name(runner.spec.controller))
+        bridge.declare_alive(alive_name(runner.target.controller))
         meta = runner.metadata
         print(f"policy runner: {runner.path.name} → {runner.command_topic} every "
               f"{meta.policy_dt} s (on the stack's clock); Zenoh peer of "

@@ -5,8 +5,10 @@
 * :mod:`bar.policy.terms` and :mod:`bar.policy.observation` — observation terms (a
   registry: :func:`register_term`, entry-point group ``bar.observation_terms``) and packing;
 * :mod:`bar.policy.onnx_model` and :mod:`bar.policy.engine` — the session and one step;
-* :mod:`bar.policy.runner` — the out-of-process runner (``bar policy run``) and
-  :mod:`bar.policy.piano` its piano subclass.
+* :mod:`bar.policy.runner_spec`, :mod:`bar.policy.runner_target` and
+  :mod:`bar.policy.runners` — what the out-of-process runner is given (its section of the
+  robot file, the target it drives) and the registry of runner types; the runners
+  themselves are an application, in :mod:`bar.runtime.runner`.
 
 Heavy imports (onnx, onnxruntime, zenoh) happen in those modules, not here.
 """

@@ -27,6 +27,8 @@ from bar.policy.readers import MetadataReading
 from bar.policy.terms import TermContext
 
 TICK_TOLERANCE = 1e-6
+GRID_EPSILON = 1e-6
+"""Slack in :func:`policy_step`: ``0.06 / 0.02`` is 2.9999999999999996 in floating point."""
 VALUE_TOLERANCE = 1e-3
 """mjlab writes 3 decimals: values agree when within 1e-3 (absolute or relative)."""
 
@@ -38,6 +40,16 @@ def policy_ticks(policy_dt: float, update_rate: float) -> int | None:
     if whole < 1 or abs(ticks - whole) > TICK_TOLERANCE * max(1.0, ticks):
         return None
     return int(whole)
+
+
+def policy_step(t: float, policy_dt: float) -> int:
+    """The index of the policy step control time ``t`` falls in: ``floor(t / policy_dt + ε)``.
+
+    A runner steps on the first joint state whose index differs from the last one it acted
+    on, and ``bar sim``'s lockstep waits at exactly those ticks; both call this, so they
+    agree on every tick (a stamp a hair below a multiple of ``policy_dt`` counts as on it).
+    """
+    return math.floor(t / policy_dt + GRID_EPSILON)
 
 
 def tick_problem(policy_dt: float, update_rate: float) -> str:

@@ -2,18 +2,19 @@
 
 The runner is the out-of-process tier: it reads the same ONNX files as
 RLPolicyController and publishes MITCommand to ``controller`` (a
-``bar/RemotePolicyController``), in that controller's joint order.
+``bar/RemotePolicyController``), in that controller's joint order. ``type`` names a runner
+type (:mod:`bar.policy.runner_types`): bar's or a ``bar.runners`` plugin's.
+The runners themselves are the application in :mod:`bar.runtime.runner`; this schema is
+here, below the config package, because the robot file's model includes it.
 """
 
 from __future__ import annotations
 
-from typing import Literal
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from pydantic import BaseModel, ConfigDict, Field
-
+from bar.policy.errors import PolicyError
 from bar.policy.inputs import PolicyInputsSpec
-
-RUNNER_TYPES = ("bar/PolicyRunner", "bar/PianoPolicyRunner")
+from bar.policy.runner_types import DEFAULT_RUNNER, check_runner_type
 
 
 class _Spec(BaseModel):
@@ -37,9 +38,9 @@ class PianoSpec(_Spec):
 class PolicyRunnerSpec(_Spec):
     """``policy_runner:`` — the policy ``bar policy run`` steps in its own process."""
 
-    type: Literal["bar/PolicyRunner", "bar/PianoPolicyRunner"] = Field(
-        default="bar/PolicyRunner", description="The runner class."
-    )
+    type: str = Field(default=DEFAULT_RUNNER,
+                      description="The runner type: bar/PolicyRunner, bar/PianoPolicyRunner "
+                                  "or a bar.runners plugin's name.")
     policy: str | None = Field(default=None,
                                description="ONNX file, relative to the robot file.")
     controller: str = Field(default="remote_policy_controller",
@@ -48,3 +49,12 @@ class PolicyRunnerSpec(_Spec):
     imu_topic: str = "/imu/data"
     inputs: PolicyInputsSpec = Field(default_factory=PolicyInputsSpec)
     piano: PianoSpec = Field(default_factory=PianoSpec)
+
+    @field_validator("type")
+    @classmethod
+    def _known_type(cls, value: str) -> str:
+        try:
+            check_runner_type(value)
+        except PolicyError as exc:
+            raise ValueError(str(exc)) from None  # pydantic locates it: policy_runner.type
+        return value

@@ -31,11 +31,11 @@ from dataclasses import dataclass
 from typing import Any
 
 from bar.control import LifecycleState
+from bar.policy.checks import policy_step
 from bar.runtime.stack import Stack
 from bar.transport import reliable
 
 log = logging.getLogger(__name__)
-GRID_EPSILON = 1e-6
 
 
 @dataclass
@@ -85,7 +85,7 @@ class RemoteLockstep:
         if self.controller.lifecycle_state is not LifecycleState.ACTIVE:
             self._last_grid = None
             return
-        grid = math.floor(t / self.policy_dt + GRID_EPSILON)
+        grid = policy_step(t, self.policy_dt)  # the runner's own rule: same ticks
         if grid == self._last_grid:
             return
         self._last_grid = grid

@@ -9,7 +9,7 @@
   (SIGKILL after 5 s).
 * **fallback**: if the second process cannot start — the endpoint is in use, the process
   exits or does not come up within ``start_timeout`` — the reason is said plainly and the
-  same :class:`~bar.policy.runner.PolicyRunner` runs *inside* bar sim on the stack's bus
+  same :class:`~bar.runtime.runner.PolicyRunner` runs *inside* bar sim on the stack's bus
   (its callbacks run in the control thread, so it is deterministic too). The run still
   goes through START_REMOTE and the RemotePolicyController with its staleness rules; only
   the process boundary is missing, and the summary says so.
@@ -116,9 +116,10 @@ def _tail(text: str, lines: int = 6) -> str:
 def start_remote_runner(loop: ControlLoop, config: str | Path, mode: str = "process",
                         start_timeout: float = START_TIMEOUT_S) -> RemoteRunner:
     """Start the runner ``mode`` asks for, falling back as the module docstring says."""
+    from bar.config.policy_runner import resolve_policy
     from bar.policy.engine import load_metadata
-    from bar.policy.runner import make_runner, resolve_policy
     from bar.policy.runner_spec import PolicyRunnerSpec
+    from bar.runtime.runner import make_runner
     from bar.transport.zenoh_bridge import TransportError, ZenohBridge
 
     if mode not in MODES:
@@ -167,7 +168,7 @@ def start_remote_runner(loop: ControlLoop, config: str | Path, mode: str = "proc
 
 def _start_process(loop: ControlLoop, bridge: Any, config: str | Path, endpoints: list[str],
                    controller: str, policy_dt: float, start_timeout: float) -> RemoteRunner | str:
-    from bar.policy.runner import alive_name
+    from bar.runtime.runner import alive_name
 
     name = alive_name(controller)
     bridge.watch_alive(name)

@@ -22,9 +22,9 @@ from policy_helpers import BAR, ROOT, WAIT_S, free_port, robot_file, start_runne
 
 from bar.control import DAMPING, POSITION, STIFFNESS
 from bar.controllers import RemotePolicyController
-from bar.policy.runner import alive_name
 from bar.runtime import ControlLoop, build_stack
 from bar.runtime.lockstep import RemoteLockstep
+from bar.runtime.runner import alive_name
 from bar.transport.zenoh_bridge import ZenohBridge
 from bar.validation import validate_path
 

@@ -26,12 +26,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bar.config import LoadedConfig
 from bar.msgs import JointState
 from bar.policy.errors import PolicyError
-from bar.policy.runner import PolicyRunner
 from bar.policy.runner_spec import PolicyRunnerSpec
+from bar.policy.runner_target import RunnerTarget
 from bar.policy.song import KeyPressTracker, MidiSong
+from bar.runtime.runner.policy import PolicyRunner
 from bar.transport import Bus, reliable
 
 log = logging.getLogger(__name__)
@@ -40,12 +40,19 @@ log = logging.getLogger(__name__)
 class PianoPolicyRunner(PolicyRunner):
     """A PolicyRunner with a song goal and key-press tracking."""
 
-    def __init__(self, loaded: LoadedConfig, spec: PolicyRunnerSpec, policy: Path,
+    @classmethod
+    def spec_problems(cls, spec: PolicyRunnerSpec) -> list[tuple[str, str]]:
+        """A song is required."""
+        if spec.inputs.song is None:
+            return [("inputs", "bar/PianoPolicyRunner needs inputs.song.midi")]
+        return []
+
+    def __init__(self, target: RunnerTarget, spec: PolicyRunnerSpec, policy: Path,
                  bus: Bus) -> None:
         if spec.inputs.song is None:
             raise PolicyError("bar/PianoPolicyRunner needs a song: set "
                               "policy_runner.inputs.song.midi to a MIDI file")
-        super().__init__(loaded, spec, policy, bus)
+        super().__init__(target, spec, policy, bus)
         song = self.providers["song"]
         assert isinstance(song, MidiSong)
         self.song = song

@@ -1,12 +1,14 @@
-"""The out-of-process tier: a policy stepped on the robot's joint states, publishing MITCommand.
+"""``bar/PolicyRunner``: a policy stepped on the robot's joint states, publishing MITCommand.
 
-:class:`PolicyRunner` works on a :class:`~bar.transport.Bus`. In ``bar policy run`` that bus
+:class:`PolicyRunner` works on a :class:`~bar.transport.Bus` and knows the robot only
+through a :class:`~bar.policy.runner_target.RunnerTarget`. In ``bar policy run`` that bus
 is bridged to the stack over Zenoh (another process, possibly another machine); ``bar sim``
 can also run it on the stack's own bus when no second process can be started.
 
 **When it steps.** The runner has no clock of its own: it steps on the joint states it
 receives, using their stamps (the stack's control clock). It infers on the first joint
-state at or after each multiple of ``policy_dt`` — so on a 500 Hz stack with a 20 ms
+state at or after each multiple of ``policy_dt`` (:func:`bar.policy.checks.policy_step`,
+the rule ``bar sim``'s lockstep uses too) — so on a 500 Hz stack with a 20 ms
 policy it steps on every 10th state — and the MITCommand it publishes carries the stamp of
 the state it acted on. The runner therefore follows the stack's time whether the stack
 runs on the wall clock (``bar run``) or faster than real time (``bar sim``); what it cannot
@@ -46,21 +48,18 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bar.config import LoadedConfig
-from bar.controllers.remote_policy import RemotePolicyParams
 from bar.msgs import ControlMode, Header, Imu, JointState, MITCommand
-from bar.policy.checks import policy_ticks, robot_problems, tick_problem
-from bar.policy.engine import PolicyEngine, joint_map, load_metadata
+from bar.policy.checks import policy_step, policy_ticks
+from bar.policy.engine import PolicyEngine, load_metadata
 from bar.policy.errors import PolicyError
 from bar.policy.inputs import build_providers
 from bar.policy.onnx_model import OnnxPolicyModel
-from bar.policy.readers import MetadataReading
 from bar.policy.runner_spec import PolicyRunnerSpec
+from bar.policy.runner_target import RunnerTarget, target_problems
+from bar.policy.runners import RunnerInterface
 from bar.transport import Bus, RealtimeBuffer, reliable
 
 log = logging.getLogger(__name__)
-CONTROL_MODE_TOPIC = "/control_mode"
-GRID_EPSILON = 1e-6
 REPORT_INTERVAL_S = 1.0
 
 
@@ -87,51 +86,37 @@ def alive_name(controller: str) -> str:
     return f"policy_runner/{controller}"
 
 
-def resolve_policy(loaded: LoadedConfig, spec: PolicyRunnerSpec,
-                   override: str | Path | None) -> Path:
-    """The policy file: ``override`` (relative to the working directory) or the spec's."""
-    if override is not None:
-        return Path(override)
-    if not spec.policy:
-        raise PolicyError(f"{loaded.path}: policy_runner.policy is not set; give --policy "
-                          "FILE.onnx")
-    path = Path(spec.policy)
-    return path if path.is_absolute() else loaded.path.parent / path
-
-
-class PolicyRunner:
+class PolicyRunner(RunnerInterface):
     """Steps one ONNX policy on joint states from ``bus``; publishes MITCommand on ``bus``."""
 
-    def __init__(self, loaded: LoadedConfig, spec: PolicyRunnerSpec, policy: Path,
+    def __init__(self, target: RunnerTarget, spec: PolicyRunnerSpec, policy: Path,
                  bus: Bus) -> None:
-        self.loaded = loaded
+        self.target = target
         self.spec = spec
         self.bus = bus
         self.path = policy
-        params = _remote_params(loaded, spec)
-        self.joints = list(params.joints)
-        self.command_topic = f"/{spec.controller}/command"
+        self.joints = list(target.joints)
+        self.command_topic = target.command_topic
         reading = load_metadata(policy)
         meta = reading.metadata
         assert meta is not None
         self.reading = reading
         self.metadata = meta
-        problems = [m for _, m in metadata_problems(loaded, spec, params, policy, reading)]
+        problems = [m for _, m in target_problems(target, policy, reading)]
         if problems:
             raise PolicyError("; ".join(problems))
-        rate = loaded.config.controller_manager.update_rate
-        base_dir = loaded.path.parent
-        providers = build_providers(spec.inputs, base_dir, tuple(meta.joint_names), meta.policy_dt)
+        providers = build_providers(spec.inputs, target.base_dir, tuple(meta.joint_names),
+                                    meta.policy_dt)
         self.providers = providers
         self.engine = PolicyEngine(meta, OnnxPolicyModel(policy), self.joints, providers,
-                                   spec.controller)
+                                   target.controller)
         self.engine.frame.velocity_command[:] = spec.inputs.velocity_command
         if self.engine.needs_base_velocity:
             raise PolicyError(f"{policy.name} observes base_linear_velocity; the out-of-process "
                               "runner has no base state in this version: run it in-process "
                               "(bar/RLPolicyController)")
         self.policy_dt = meta.policy_dt
-        self.ticks_per_step = policy_ticks(meta.policy_dt, rate)
+        self.ticks_per_step = policy_ticks(meta.policy_dt, target.update_rate)
         self.stats = RunnerStats()
         self._lock = threading.Lock()
         self._names: list[str] | None = None
@@ -146,15 +131,15 @@ class PolicyRunner:
         self.imu: RealtimeBuffer[Imu] = RealtimeBuffer()
         self._pub = bus.publisher(self.command_topic, reliable(4))
         self._subs = [
-            bus.subscribe(spec.joint_state_topic, self.on_joint_state, reliable(10)),
-            bus.subscribe(spec.imu_topic, self.imu.write, reliable(1)),
-            bus.subscribe(CONTROL_MODE_TOPIC, self.on_control_mode, reliable(1)),
+            bus.subscribe(target.joint_state_topic, self.on_joint_state, reliable(10)),
+            bus.subscribe(target.imu_topic, self.imu.write, reliable(1)),
+            bus.subscribe(target.control_mode_topic, self.on_control_mode, reliable(1)),
         ]
 
     # ------------------------------------------------------------------- inputs
     def topics_in(self) -> list[str]:
         """Topics this runner reads (what a bridge must bring in)."""
-        return [self.spec.joint_state_topic, self.spec.imu_topic, CONTROL_MODE_TOPIC]
+        return self.target.topics_in()
 
     def topics_out(self) -> list[str]:
         """Topics this runner publishes."""
@@ -168,7 +153,7 @@ class PolicyRunner:
 
     def on_control_mode(self, msg: ControlMode) -> None:
         """A new episode when the stack activates this runner's controller."""
-        active = msg.active_controller == self.spec.controller
+        active = msg.active_controller == self.target.controller
         with self._lock:
             if active and self._active is not True:
                 self._episode_start = None
@@ -198,7 +183,7 @@ class PolicyRunner:
             self._last_grid = None
             self._episode_start = None
         self._last_stamp = stamp
-        grid = math.floor(stamp / self.policy_dt + GRID_EPSILON)
+        grid = policy_step(stamp, self.policy_dt)
         if grid == self._last_grid:
             return
         if msg.name != self._names and not self._map_names(msg.name):
@@ -217,7 +202,7 @@ class PolicyRunner:
         if engine.needs_imu:
             imu = self.imu.read()
             if imu is None:
-                self._skip(f"waiting for {self.spec.imu_topic}: the policy reads the IMU")
+                self._skip(f"waiting for {self.target.imu_topic}: the policy reads the IMU")
                 return
             engine.frame.orientation[:] = imu.orientation
             engine.frame.angular_velocity[:] = imu.angular_velocity
@@ -240,7 +225,7 @@ class PolicyRunner:
             self._skip("the policy returned a non-finite action; not published")
             return
         self._pub.publish(MITCommand(
-            Header(stamp, self.spec.controller), list(self.joints), target.copy(),
+            Header(stamp, self.target.controller), list(self.joints), target.copy(),
             self._zeros.copy(), self._zeros.copy(), engine.target_stiffness.copy(),
             engine.target_damping.copy(),
         ))
@@ -267,77 +252,6 @@ class PolicyRunner:
 
     def summary(self) -> dict[str, Any]:
         """What the runner did, JSON-ready."""
-        return {"policy": str(self.path), "controller": self.spec.controller,
+        return {"policy": str(self.path), "controller": self.target.controller,
                 **self.stats.as_dict()}
 
-
-def _remote_params(loaded: LoadedConfig, spec: PolicyRunnerSpec) -> RemotePolicyParams:
-    params = loaded.params.get(spec.controller)
-    if not isinstance(params, RemotePolicyParams):
-        kinds = sorted(n for n, p in loaded.params.items() if isinstance(p, RemotePolicyParams))
-        raise PolicyError(f"policy_runner.controller {spec.controller!r} is not a "
-                          f"bar/RemotePolicyController of {loaded.path.name} (those are: "
-                          f"{kinds or 'none'})")
-    return params
-
-
-def metadata_problems(loaded: LoadedConfig, spec: PolicyRunnerSpec, params: RemotePolicyParams,
-                      policy: Path, reading: MetadataReading) -> list[tuple[str, str]]:
-    """(key, message) for what keeps ``policy`` from feeding ``spec.controller``."""
-    meta = reading.metadata
-    assert meta is not None
-    name = policy.name
-    out = [("policy", m) for m in robot_problems(meta, loaded.robot.joint_limits(), name,
-                                                 reading.where)]
-    try:
-        joint_map(meta.joint_names, params.joints, spec.controller)
-    except PolicyError as exc:
-        out.append(("controller", f"{name}: {exc}"))
-    rate = loaded.config.controller_manager.update_rate
-    if problem := tick_problem(meta.policy_dt, rate):
-        out.append(("policy", f"{name}: {problem}"))
-    if meta.policy_dt > params.stale_command_timeout_ms / 1000.0:
-        out.append(("policy", f"{name}: policy_dt {meta.policy_dt} s is longer than "
-                              f"{spec.controller}.stale_command_timeout_ms "
-                              f"{params.stale_command_timeout_ms} ms: every command would go "
-                              "stale before the next one"))
-    return out
-
-
-def runner_problems(loaded: LoadedConfig) -> list[tuple[str, str]]:
-    """(key under policy_runner, message) for ``bar validate``; no session is created."""
-    from bar.policy.checks import prepare
-
-    spec = loaded.config.policy_runner
-    if spec is None:
-        return []
-    try:
-        params = _remote_params(loaded, spec)
-    except PolicyError as exc:
-        return [("controller", str(exc))]
-    if not spec.policy:
-        return []
-    try:
-        path = resolve_policy(loaded, spec, None)
-        prepared = prepare(path, spec.inputs, loaded.path.parent)
-        if spec.type == "bar/PianoPolicyRunner" and spec.inputs.song is None:
-            return [("inputs", "bar/PianoPolicyRunner needs inputs.song.midi")]
-    except PolicyError as exc:
-        return [("policy", str(exc))]
-    return metadata_problems(loaded, spec, params, path, prepared.reading)
-
-
-def runner_class(name: str) -> type[PolicyRunner]:
-    """The runner class a ``policy_runner.type`` names."""
-    if name == "bar/PianoPolicyRunner":
-        from bar.policy.piano import PianoPolicyRunner
-
-        return PianoPolicyRunner
-    return PolicyRunner
-
-
-def make_runner(loaded: LoadedConfig, bus: Bus, policy: str | Path | None = None) -> PolicyRunner:
-    """The runner the robot file's ``policy_runner`` section describes (defaults if absent)."""
-    spec = loaded.config.policy_runner or PolicyRunnerSpec()
-    path = resolve_policy(loaded, spec, policy)
-    return runner_class(spec.type)(loaded, spec, path, bus)

@@ -7,21 +7,21 @@ from typing import Any
 
 import numpy as np
 import pytest
+from policy.policy_files import linear, save
+from policy.test_song import midi_file
 
 from bar.config import LoadedConfig
+from bar.config.policy_runner import runner_target
 from bar.msgs import ControlMode, Header, JointState, MITCommand
 from bar.policy.errors import PolicyError
 from bar.policy.metadata import METADATA_KEY, PolicyMetadata
-from bar.policy.piano import PianoPolicyRunner
-from bar.policy.runner import PolicyRunner, make_runner
 from bar.policy.runner_spec import PolicyRunnerSpec
+from bar.runtime.runner import PolicyRunner, make_runner
+from bar.runtime.runner.piano import PianoPolicyRunner
 from bar.transport import Bus
 from bar.validation import validate_path
 
-from .policy_files import linear, save
-from .test_song import midi_file
-
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = Path(__file__).resolve().parents[4]
 COMMAND = "/remote_policy_controller/command"
 
 
@@ -161,7 +161,7 @@ def test_piano_runner_scores_key_presses(loaded: LoadedConfig, tmp_path: Path) -
         "inputs": {"song": {"midi": str(song_path), "first_note": 60, "keys": 8}},
     })
     bus = Bus()
-    runner = PianoPolicyRunner(loaded, spec, path, bus)
+    runner = PianoPolicyRunner(runner_target(loaded, spec), spec, path, bus)
     assert runner.summary()["key_press"] is None  # nothing known about the keys yet
     keys = bus.publisher("/piano/key_states")
     pub = bus.publisher("/lite/joint_states")
@@ -180,11 +180,12 @@ def test_piano_runner_scores_key_presses(loaded: LoadedConfig, tmp_path: Path) -
 def test_piano_runner_needs_a_song(loaded: LoadedConfig, tmp_path: Path) -> None:
     spec = PolicyRunnerSpec(type="bar/PianoPolicyRunner")
     with pytest.raises(PolicyError, match="needs a song"):
-        PianoPolicyRunner(loaded, spec, ROOT / "configs/policies/demo_arm_swing.onnx", Bus())
+        PianoPolicyRunner(runner_target(loaded, spec), spec,
+                          ROOT / "configs/policies/demo_arm_swing.onnx", Bus())
 
 
 def test_runner_type_comes_from_the_spec() -> None:
-    from bar.policy.runner import runner_class
+    from bar.runtime.runner import runner_class
 
     assert runner_class("bar/PolicyRunner") is PolicyRunner
     assert runner_class("bar/PianoPolicyRunner") is PianoPolicyRunner
