@@ -28,7 +28,7 @@ from bar.policy.terms import TermContext
 
 TICK_TOLERANCE = 1e-6
 GRID_EPSILON = 1e-6
-"""Slack in :func:`policy_step`: ``0.06 / 0.02`` is 2.9999999999999996 in floating point."""
+"""Slack in :func:`policy_step`: ``0.3 / 0.1`` is 2.9999999999999996 in floating point."""
 VALUE_TOLERANCE = 1e-3
 """mjlab writes 3 decimals: values agree when within 1e-3 (absolute or relative)."""
 
