@@ -1,3 +1,4 @@
+
 """The ``mode_manager:`` section of the robot file: the seed's parameters and the chart.
 
 Parameter names are the seed's (``tick_rate_hz``, ``controller_manager``, ``joy.*``); the
@@ -8,15 +9,16 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
+
+from bar.spec import StrictSpec
 
 DEFAULT_CHART = "../statecharts/mode_manager.yaml"
 
 
-class JoyBindings(BaseModel):
+class JoyBindings(StrictSpec):
     """Gamepad bindings, Xbox layout (A=0, B=1, X=2, Y=3, L1=4, R1=5, BACK=6)."""
 
-    model_config = ConfigDict(extra="forbid")
 
     damp_button: int = Field(default=2, ge=0, description="DAMP (X).")
     quit_button: int = Field(default=6, ge=0, description="QUIT (BACK).")
@@ -55,10 +57,9 @@ class JoyBindings(BaseModel):
         ]
 
 
-class ModeManagerParams(BaseModel):
+class ModeManagerParams(StrictSpec):
     """Parameters of the mode manager."""
 
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     tick_rate_hz: float = Field(default=50.0, gt=0, description="Timer rate, Hz.")
     controller_manager: str = Field(default="/controller_manager", description="CM namespace.")

@@ -10,14 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from pydantic import (
-    BaseModel,
-    ConfigDict,
-    Field,
-    ValidationInfo,
-    field_validator,
-    model_validator,
-)
+from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from bar.config.mode_manager import ModeManagerParams
 from bar.control import JointLimits
@@ -25,13 +18,12 @@ from bar.controllers.params import DEFER_CHECKS
 from bar.hardware import HardwareSpec, MockHardwareSpec
 from bar.policy.runner_spec import PolicyRunnerSpec
 from bar.safety.spec import SafetySpec
+from bar.spec import StrictSpec
 from bar.transport.spec import TransportSpec
 
 
-class Spec(BaseModel):
-    """Base of every section: unknown keys are errors, NaN and infinity are refused."""
-
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+class Spec(StrictSpec):
+    """Base of every section of the robot file (see :class:`bar.spec.StrictSpec`)."""
 
 
 class JointSpec(Spec):

@@ -9,16 +9,17 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, model_validator
+from pydantic import Field, ValidationInfo, model_validator
+
+from bar.spec import StrictSpec
 
 DEFER_CHECKS = "defer_checks"
 """Validation-context key: collect cross-parameter issues instead of raising them."""
 
 
-class ControllerParams(BaseModel):
+class ControllerParams(StrictSpec):
     """Base of every controller's parameters."""
 
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     per_joint: ClassVar[tuple[str, ...]] = ()
     """Fields that must hold one value per joint."""

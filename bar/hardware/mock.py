@@ -15,17 +15,17 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from bar.control.limits import JointLimits
 from bar.hardware.base import HardwareState
 from bar.hardware.mit_law import mit_torque
+from bar.spec import StrictSpec
 
 
-class MockHardwareSpec(BaseModel):
+class MockHardwareSpec(StrictSpec):
     """The ``hardware:`` section for ``type: mock``."""
 
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     type: Literal["mock"] = "mock"
     inertia: float = Field(default=0.05, gt=0, description="Rotor inertia of every joint, kg m².")

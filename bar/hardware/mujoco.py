@@ -23,13 +23,14 @@ from typing import Literal
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from bar.control.interfaces import DAMPING, EFFORT, POSITION, STIFFNESS, VELOCITY
 from bar.control.limits import JointLimits
 from bar.errors import HardwareError
 from bar.hardware.base import HardwareState
 from bar.hardware.mujoco_model import ModelError, load_model
+from bar.spec import StrictSpec
 
 INSTABILITY_WARNINGS = tuple(
     int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
@@ -38,10 +39,9 @@ INSTABILITY_WARNINGS = tuple(
 """MuJoCo resets the simulation when it sees these; for bar they mean it went unstable."""
 
 
-class MujocoHardwareSpec(BaseModel):
+class MujocoHardwareSpec(StrictSpec):
     """The ``hardware:`` section for ``type: mujoco``."""
 
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     type: Literal["mujoco"] = "mujoco"
     model: str = Field(description="MJCF file, relative to the robot file.")

@@ -30,11 +30,12 @@ from enum import StrEnum
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import Field, ValidationError
 
 from bar.config.pydantic_errors import validation_problems
 from bar.config.yaml_source import Positions, format_path, load_yaml, parse_yaml
 from bar.errors import ConfigError, Problem
+from bar.spec import StrictSpec
 
 ANY = "any"
 
@@ -62,11 +63,7 @@ GUARDS: dict[str, str] = {
 """Guards the mode manager provides → the reason given when one blocks an intent."""
 
 
-class _Spec(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-
-
-class StateSpec(_Spec):
+class StateSpec(StrictSpec):
     """One state: an atomic state names its controller; a compound state has children."""
 
     controller: str | None = Field(default=None, description="Active while in this state.")
@@ -80,7 +77,7 @@ class StateSpec(_Spec):
     description: str = ""
 
 
-class TransitionSpec(_Spec):
+class TransitionSpec(StrictSpec):
     """One edge: on ``event``, from ``source`` to ``target`` if ``guard`` holds."""
 
     event: str
@@ -98,7 +95,7 @@ class TransitionSpec(_Spec):
         return [self.source] if isinstance(self.source, str) else list(self.source)
 
 
-class StatechartSpec(_Spec):
+class StatechartSpec(StrictSpec):
     """A whole chart."""
 
     name: str = "mode_manager"
@@ -110,7 +107,7 @@ class StatechartSpec(_Spec):
     transitions: list[TransitionSpec]
 
 
-class ChartFile(_Spec):
+class ChartFile(StrictSpec):
     """The top level of a chart file."""
 
     statechart: StatechartSpec

@@ -11,14 +11,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
+
+from bar.spec import StrictSpec
 
 
-class _Spec(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-
-
-class ReferenceMotionSpec(_Spec):
+class ReferenceMotionSpec(StrictSpec):
     """A LeRobot-format dataset (v2.x or v3.0) whose episode is the reference motion."""
 
     dataset: str = Field(description="Dataset directory (holding meta/info.json).")
@@ -28,7 +26,7 @@ class ReferenceMotionSpec(_Spec):
     loop: bool = Field(default=False, description="Loop the episode; else hold its last frame.")
 
 
-class SongSpec(_Spec):
+class SongSpec(StrictSpec):
     """A MIDI file turned into the keys that must be down at each instant."""
 
     midi: str = Field(description="MIDI file (.mid).")
@@ -37,7 +35,7 @@ class SongSpec(_Spec):
     lead_in_s: float = Field(default=0.0, ge=0, description="Seconds before the song starts.")
 
 
-class PolicyInputsSpec(_Spec):
+class PolicyInputsSpec(StrictSpec):
     """Inputs of the velocity_command, reference_motion and song_goal terms."""
 
     velocity_command: list[float] = Field(

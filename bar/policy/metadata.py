@@ -15,7 +15,9 @@ import json
 import math
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
+
+from bar.spec import StrictSpec
 
 METADATA_KEY = "bar.policy.v1"
 """The ``metadata_props`` key holding :class:`PolicyMetadata` as JSON."""
@@ -23,11 +25,7 @@ METADATA_KEY_PREFIX = "bar.policy.v"
 SCHEMA_VERSION = 1
 
 
-class _Spec(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-
-
-class ObservationTermSpec(_Spec):
+class ObservationTermSpec(StrictSpec):
     """One observation term, packed as ``history`` blocks of ``size`` values, oldest first.
 
     Each value is computed, clipped to ``clip``, then multiplied by ``scale`` (the order
@@ -68,7 +66,7 @@ class ObservationTermSpec(_Spec):
         return (-self.clip, self.clip)
 
 
-class ActionTermSpec(_Spec):
+class ActionTermSpec(StrictSpec):
     """One action term. This version knows one kind: joint position targets."""
 
     name: Literal["joint_position"] = Field(
@@ -78,7 +76,7 @@ class ActionTermSpec(_Spec):
     size: int | None = Field(default=None, ge=1, description="Default: every joint.")
 
 
-class PolicyMetadata(_Spec):
+class PolicyMetadata(StrictSpec):
     """A policy's self-description (schema version 1)."""
 
     schema_version: Literal[1] = 1

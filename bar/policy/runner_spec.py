@@ -9,18 +9,15 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from bar.policy.inputs import PolicyInputsSpec
+from bar.spec import StrictSpec
 
 RUNNER_TYPES = ("bar/PolicyRunner", "bar/PianoPolicyRunner")
 
 
-class _Spec(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-
-
-class PianoSpec(_Spec):
+class PianoSpec(StrictSpec):
     """Where the piano runner learns which keys are down."""
 
     key_state_topic: str = Field(
@@ -34,7 +31,7 @@ class PianoSpec(_Spec):
     report_every_s: float = Field(default=5.0, gt=0, description="Log the scores this often.")
 
 
-class PolicyRunnerSpec(_Spec):
+class PolicyRunnerSpec(StrictSpec):
     """``policy_runner:`` — the policy ``bar policy run`` steps in its own process."""
 
     type: Literal["bar/PolicyRunner", "bar/PianoPolicyRunner"] = Field(

@@ -1,14 +1,16 @@
+
 """The ``safety:`` section of the robot file: what the safety monitor checks."""
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
+
+from bar.spec import StrictSpec
 
 
-class SafetySpec(BaseModel):
+class SafetySpec(StrictSpec):
     """Limits the safety monitor enforces on measured state (joint limits come from ``robot``)."""
 
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     position_margin: float = Field(
         default=0.1, ge=0, description="How far (rad) past its limits a joint may be measured."

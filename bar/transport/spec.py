@@ -1,3 +1,4 @@
+
 """The robot file's ``transport:`` section: how the stack's topics reach other processes.
 
 Zenoh carries them. By default the stack listens on loopback only (``tcp/127.0.0.1:7448``)
@@ -14,7 +15,9 @@ from __future__ import annotations
 
 import re
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
+
+from bar.spec import StrictSpec
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7448"
 STACK_PUBLISHES = (
@@ -31,10 +34,9 @@ _ENDPOINT = re.compile(r"^[a-z0-9]+/\S+$")
 _TOPIC = re.compile(r"^/[A-Za-z0-9_]+(/[A-Za-z0-9_]+)*$")
 
 
-class TransportSpec(BaseModel):
+class TransportSpec(StrictSpec):
     """``transport:`` — the Zenoh bridge of the stack."""
 
-    model_config = ConfigDict(extra="forbid")
 
     listen: list[str] = Field(default_factory=lambda: [DEFAULT_ENDPOINT],
                               description="Zenoh endpoints the stack listens on.")

@@ -24,21 +24,18 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from bar.control.interfaces import DAMPING, EFFORT, POSITION, STIFFNESS, VELOCITY
 from bar.hardware.mit.codec import FORMAT_CODES, Ranges, ReplyFormat
 from bar.hardware.mit.motors import PRESETS, MotorModel
+from bar.spec import StrictSpec
 
 FloatArray = NDArray[np.float64]
 MAX_STANDARD_ID = 0x7FF
 
 
-class _Spec(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-
-
-class RangeOverrides(_Spec):
+class RangeOverrides(StrictSpec):
     """Fields that override a model's figures (absent: the model's value)."""
 
     position_max: float | None = Field(default=None, gt=0, description="± rad.")

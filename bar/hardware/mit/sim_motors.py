@@ -34,7 +34,7 @@ from collections.abc import Mapping, Sequence
 import can
 import numpy as np
 from numpy.typing import NDArray
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from bar.control.interfaces import DAMPING, EFFORT, POSITION, STIFFNESS, VELOCITY
 from bar.hardware.mit.codec import (
@@ -51,6 +51,7 @@ from bar.hardware.mit.codec import (
 )
 from bar.hardware.mit.mapping import Motor, MotorMap
 from bar.hardware.mit_law import mit_torque
+from bar.spec import StrictSpec
 
 log = logging.getLogger(__name__)
 
@@ -59,10 +60,9 @@ DAMIAO_COMM_LOST = 0xD
 CUBEMARS_OVERTEMP = 1
 
 
-class SimulationSpec(BaseModel):
+class SimulationSpec(StrictSpec):
     """``hardware.simulation``: the simulated motors behind ``interface: virtual``."""
 
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     inertia: float = Field(default=0.05, gt=0, description="Load inertia per motor, kg m².")
     friction: float = Field(default=0.1, ge=0, description="Viscous friction, N m s/rad.")

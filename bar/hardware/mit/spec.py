@@ -30,13 +30,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
 from can.interfaces import VALID_INTERFACES
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import Field, field_validator
 
 from bar.control.limits import JointLimits
 from bar.hardware.mit.codec import ReplyFormat
 from bar.hardware.mit.mapping import ModelSpec, Motor, MotorSpec, resolve_model, resolve_motor
 from bar.hardware.mit.motors import MotorModel, known_models
 from bar.hardware.mit.sim_motors import SimulationSpec
+from bar.spec import StrictSpec
 
 if TYPE_CHECKING:
     from bar.hardware.mit.driver import MitCanHardware
@@ -51,10 +52,6 @@ def _closest(name: str, known: list[str]) -> str:
     return f"; did you mean {close[0]!r}?" if close else ""
 
 
-class _Spec(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-
-
 def _check_interface(name: str) -> str:
     if name not in VALID_INTERFACES:
         hint = _closest(name, sorted(VALID_INTERFACES))
@@ -63,7 +60,7 @@ def _check_interface(name: str) -> str:
     return name
 
 
-class ChannelSpec(_Spec):
+class ChannelSpec(StrictSpec):
     """One bus's own settings (absent: the hardware section's)."""
 
     interface: str | None = Field(default=None, description="python-can interface name.")
@@ -78,7 +75,7 @@ class ChannelSpec(_Spec):
         return None if name is None else _check_interface(name)
 
 
-class MitCanHardwareSpec(_Spec):
+class MitCanHardwareSpec(StrictSpec):
     """The ``hardware:`` section for ``type: mit_can``."""
 
     type: Literal["mit_can"] = "mit_can"
