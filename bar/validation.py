@@ -5,20 +5,19 @@ A path may be a robot file, a ROS 2 controller parameter file, or a statechart f
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from bar.config import LoadedConfig, check_file, load_yaml
 from bar.config.checks import Checker, claims_commands
 from bar.config.mode_manager import ModeManagerParams
+from bar.control import ControllerKind, ControllerRegistry
 from bar.controllers import default_registry
 from bar.errors import ConfigError, Problem
 from bar.modes.checks import ControllerFacts, check_chart
 from bar.modes.joy import binding_problems
 from bar.modes.spec import Chart, load_chart
-
-BROADCASTER_TYPES = frozenset({"bar/JointStateBroadcaster"})
-"""Types known to claim no command interface (read from text, before params are valid)."""
 
 
 @dataclass
@@ -39,15 +38,24 @@ class Report:
 def controller_facts(loaded: LoadedConfig) -> ControllerFacts:
     """What the chart checks need from the robot's controllers."""
     registry = default_registry()
-    raw = {n: {"type": s.type} for n, s in loaded.config.controller_manager.controllers.items()}
+    controllers = loaded.config.controller_manager.controllers
+    raw = {n: {"type": s.type} for n, s in controllers.items()}
     return ControllerFacts(
-        types={n: s.type for n, s in loaded.config.controller_manager.controllers.items()},
-        fallbacks={n: list(s.fallback_controllers)
-                   for n, s in loaded.config.controller_manager.controllers.items()},
+        types={n: s.type for n, s in controllers.items()},
+        fallbacks={n: list(s.fallback_controllers) for n, s in controllers.items()},
         mode_controllers=frozenset(
             n for n in raw if claims_commands(raw, loaded.params, n, registry, loaded.robot)
         ),
+        kinds=controller_kinds({n: s.type for n, s in controllers.items()}, registry),
     )
+
+
+def controller_kinds(
+    types: Mapping[str, str], registry: ControllerRegistry | None = None
+) -> dict[str, ControllerKind]:
+    """Controller name → the kind its type declares (an unknown type counts as stiff)."""
+    registry = registry or default_registry()
+    return {name: registry.kind_or_stiff(type_name) for name, type_name in types.items()}
 
 
 def chart_path(loaded: LoadedConfig) -> Path:
@@ -115,8 +123,9 @@ def _raw_facts(data: dict[str, object]) -> ControllerFacts | None:
             types[str(name)] = spec["type"]
             fb = spec.get("fallback_controllers") or []
             fallbacks[str(name)] = [str(f) for f in fb] if isinstance(fb, list) else []
-    modes = frozenset(n for n, t in types.items() if t not in BROADCASTER_TYPES)
-    return ControllerFacts(types=types, fallbacks=fallbacks, mode_controllers=modes)
+    kinds = controller_kinds(types)
+    modes = frozenset(n for n, k in kinds.items() if k.claims_commands)
+    return ControllerFacts(types=types, fallbacks=fallbacks, mode_controllers=modes, kinds=kinds)
 
 
 def validate_path(path: str | Path) -> Report:

@@ -3,6 +3,7 @@
 from bar.control.controller import (
     ControllerContext,
     ControllerInterface,
+    ControllerKind,
     LifecycleState,
     ReturnType,
 )
@@ -43,6 +44,7 @@ __all__ = [
     "ControllerContext",
     "ControllerInfo",
     "ControllerInterface",
+    "ControllerKind",
     "ControllerLoadError",
     "ControllerManager",
     "ControllerRegistry",

@@ -32,6 +32,40 @@ class ReturnType(enum.Enum):
     ERROR = "error"
 
 
+class ControllerKind(enum.Enum):
+    """What a controller does to the joints it claims, declared by its class.
+
+    The validator and the supervisor judge a controller by its kind, never by its type
+    name, so a third-party controller is judged like a built-in one.
+    """
+
+    SOFT = "soft"
+    """No stiffness: zero torque, or pure damping. Safe to leave running unattended."""
+    STIFF = "stiff"
+    """Commands stiffness (K_p > 0) toward some target."""
+    POLICY = "policy"
+    """Stiff, and driven by a learned policy; entered only from a finished standby."""
+    STANDBY = "standby"
+    """Stiff: ramps the gains up and moves to a ready pose; says when it has finished."""
+    BROADCASTER = "broadcaster"
+    """Claims no command interface; only reads and publishes state."""
+
+    @property
+    def is_stiff(self) -> bool:
+        """Whether it can command stiffness (STIFF, POLICY and STANDBY all do)."""
+        return self in (ControllerKind.STIFF, ControllerKind.POLICY, ControllerKind.STANDBY)
+
+    @property
+    def is_soft(self) -> bool:
+        """Whether it commands no stiffness on the joints it claims."""
+        return self is ControllerKind.SOFT
+
+    @property
+    def claims_commands(self) -> bool:
+        """Whether it is a *mode* controller (claims command interfaces)."""
+        return self is not ControllerKind.BROADCASTER
+
+
 class LifecycleState(enum.Enum):
     """Where a controller is in its lifecycle."""
 

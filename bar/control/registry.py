@@ -5,6 +5,10 @@ Built-in controllers register themselves; third-party packages add theirs throug
 
     [project.entry-points."bar.controllers"]
     "acme/WaveController" = "acme_bar.wave:WaveController"
+
+Each class declares its :class:`~bar.control.controller.ControllerKind`;
+:meth:`ControllerRegistry.kind` reads it without creating a controller, which is how the
+validator and the supervisor tell soft from stiff.
 """
 
 from __future__ import annotations
@@ -13,7 +17,7 @@ import difflib
 import importlib.metadata
 import logging
 
-from bar.control.controller import ControllerInterface
+from bar.control.controller import ControllerInterface, ControllerKind
 from bar.errors import BarError
 
 ENTRY_POINT_GROUP = "bar.controllers"
@@ -73,3 +77,24 @@ class ControllerRegistry:
         except KeyError:
             raise UnknownControllerType(type_name, self.names()) from None
 
+
+    def kind(self, type_name: str) -> ControllerKind:
+        """What ``type_name`` declares itself to be (``STIFF`` if it declares nothing).
+
+        Raises :class:`UnknownControllerType` for an unknown name; callers that judge an
+        unvalidated file treat that as stiff too (see :meth:`kind_or_stiff`).
+        """
+        return controller_kind(self.resolve(type_name))
+
+    def kind_or_stiff(self, type_name: str) -> ControllerKind:
+        """:meth:`kind`, or ``STIFF`` for a type nobody registered: unknown means dangerous."""
+        try:
+            return self.kind(type_name)
+        except UnknownControllerType:
+            return ControllerKind.STIFF
+
+
+def controller_kind(cls: type[ControllerInterface]) -> ControllerKind:
+    """The kind ``cls`` declares; a value that is not a :class:`ControllerKind` is stiff."""
+    kind = getattr(cls, "kind", ControllerKind.STIFF)
+    return kind if isinstance(kind, ControllerKind) else ControllerKind.STIFF

@@ -11,11 +11,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from bar.control import (
-    DAMPING,
-    POSITION,
-    ReturnType,
-)
+from bar.control import DAMPING, POSITION, ControllerKind, ReturnType
 from bar.controllers.mode_controller import ModeController
 from bar.controllers.params import ControllerParams
 
@@ -45,6 +41,7 @@ class DampingController(ModeController):
     """Holds the captured position with zero stiffness and per-joint damping."""
 
     Params = DampingParams
+    kind = ControllerKind.SOFT
     params: DampingParams
 
     def on_configure(self) -> ReturnType:

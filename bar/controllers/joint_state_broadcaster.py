@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pydantic import Field
 
-from bar.control import EFFORT, POSITION, VELOCITY, ControllerInterface, ReturnType
+from bar.control import EFFORT, POSITION, VELOCITY, ControllerInterface, ControllerKind, ReturnType
 from bar.control.interfaces import all_state_interfaces
 from bar.controllers.params import ControllerParams
 from bar.msgs import Header, JointState
@@ -28,6 +28,7 @@ class JointStateBroadcaster(ControllerInterface):
     """Publishes JointState on ``topic`` every update."""
 
     Params = JointStateBroadcasterParams
+    kind = ControllerKind.BROADCASTER
     params: JointStateBroadcasterParams
 
     def joint_names(self) -> list[str]:

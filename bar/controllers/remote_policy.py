@@ -32,12 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 from pydantic import Field
 
-from bar.control import (
-    DAMPING,
-    POSITION,
-    STIFFNESS,
-    ReturnType,
-)
+from bar.control import DAMPING, POSITION, STIFFNESS, ControllerKind, ReturnType
 from bar.controllers.mode_controller import ModeController
 from bar.controllers.params import ControllerParams
 from bar.msgs import MITCommand
@@ -67,6 +62,7 @@ class RemotePolicyController(ModeController):
     """Executes MIT commands from ``~/command`` with staleness and validity checks."""
 
     Params = RemotePolicyParams
+    kind = ControllerKind.POLICY
     params: RemotePolicyParams
 
     def on_configure(self) -> ReturnType:

@@ -24,13 +24,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from pydantic import Field
 
-from bar.control import (
-    DAMPING,
-    POSITION,
-    STIFFNESS,
-    VELOCITY,
-    ReturnType,
-)
+from bar.control import DAMPING, POSITION, STIFFNESS, VELOCITY, ControllerKind, ReturnType
 from bar.controllers.mode_controller import ModeController
 from bar.controllers.params import ControllerParams
 from bar.msgs import Imu
@@ -134,6 +128,7 @@ class RLPolicyController(ModeController):
     """Runs a :class:`~bar.policy.Policy` or an ONNX policy and maps its action to MIT commands."""
 
     Params = RLPolicyParams
+    kind = ControllerKind.POLICY
     params: RLPolicyParams
 
     def make_policy(self) -> Policy:

@@ -19,12 +19,7 @@ from typing import Any
 import numpy as np
 from pydantic import Field, model_validator
 
-from bar.control import (
-    DAMPING,
-    POSITION,
-    STIFFNESS,
-    ReturnType,
-)
+from bar.control import DAMPING, POSITION, STIFFNESS, ControllerKind, ReturnType
 from bar.controllers.mode_controller import ModeController
 from bar.controllers.params import ControllerParams
 from bar.msgs import Header, StandbyState
@@ -116,6 +111,7 @@ class StandbyController(ModeController):
     """Plays the pose sequence with ramped gains and reports progress on ``~/state``."""
 
     Params = StandbyParams
+    kind = ControllerKind.STANDBY
     params: StandbyParams
 
     def on_configure(self) -> ReturnType:

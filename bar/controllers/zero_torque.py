@@ -6,7 +6,7 @@ stiffness, no damping, no feed-forward torque. The motors are limp.
 
 from __future__ import annotations
 
-from bar.control import ReturnType
+from bar.control import ControllerKind, ReturnType
 from bar.controllers.mode_controller import ModeController
 from bar.controllers.params import ControllerParams
 
@@ -19,6 +19,7 @@ class ZeroTorqueController(ModeController):
     """Writes zero to position, velocity, effort, stiffness and damping of every joint."""
 
     Params = ZeroTorqueParams
+    kind = ControllerKind.SOFT
     params: ZeroTorqueParams
 
     def update(self, time: float, period: float) -> ReturnType:

@@ -6,9 +6,17 @@ the mode manager runs — on every (state, event, guard values) triple reachable
 initial state, and checks the safety properties on the transition relation it observed:
 
 * every state is reachable from the initial one;
-* every stiff state goes to a soft state on ``safety_fault``, whatever the guards;
+* every state that can be stiff goes to a soft state on ``safety_fault`` and on ``damp``,
+  whatever the guards (an edge on a compound state covers its children);
 * policy states are entered only from a standby state and only when standby is finished;
 * the final (quit) state is reachable from every state.
+
+With the robot's controllers known, the states the robot can sit in unattended — the
+initial state, the ``error_state`` and every final state — must be bound to soft
+controllers, and no ``damp`` edge may target a stiff state. Every ``load`` edge carries the
+``safety_ok`` guard (not negated). Soft and stiff are what each controller's class declares
+(:class:`~bar.control.ControllerKind`), read through the registry; a state's ``soft:`` may
+make a soft controller count as stiff, never the other way round.
 """
 
 from __future__ import annotations
@@ -16,13 +24,13 @@ from __future__ import annotations
 import itertools
 from collections import deque
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from statemachine import StateChart
 
-from bar.control import SwitchResult
+from bar.control import ControllerKind
 from bar.errors import Problem
-from bar.modes.machine import ChartModel, build_machine_class
+from bar.modes.explore import ExploreStats, GuardValues, Relation, explore, guard_valuations
 from bar.modes.spec import (
     ANY,
     EVENTS,
@@ -34,13 +42,30 @@ from bar.modes.spec import (
     TransitionSpec,
     parse_guard,
 )
+from bar.modes.stiffness import (
+    DAMP,
+    check_load_guards,
+    check_unattended_states,
+    damp_edges_to_stiff,
+    leaves_of_kind,
+    soft_states,
+    stiff_states,
+)
 
-SOFT_TYPES = frozenset({"bar/ZeroTorqueController", "bar/DampingController"})
-POLICY_TYPES = frozenset({"bar/RLPolicyController", "bar/RemotePolicyController"})
-STANDBY_TYPES = frozenset({"bar/StandbyController"})
 RESERVED_IDS = frozenset(dir(StateChart)) | set(EVENTS)
 
-GuardValues = tuple[tuple[str, bool], ...]
+__all__ = [
+    "ControllerFacts",
+    "ExploreStats",
+    "GuardValues",
+    "Relation",
+    "check_chart",
+    "check_relation",
+    "explore",
+    "guard_valuations",
+    "soft_states",
+    "stiff_states",
+]
 
 
 @dataclass(frozen=True)
@@ -53,42 +78,30 @@ class ControllerFacts:
     """Controller name → its fallback_controllers."""
     mode_controllers: frozenset[str]
     """Controllers that claim command interfaces."""
+    kinds: Mapping[str, ControllerKind] = field(default_factory=dict)
+    """Controller name → the kind its class declares (a name missing here is stiff)."""
 
 
-def soft_states(chart: Chart, types: Mapping[str, str]) -> set[str]:
-    """Atomic states whose controller is soft (by type, or by the state's ``soft:``)."""
-    out = set()
-    for sid in chart.leaves():
-        st = chart.states[sid].spec
-        if st.soft is not None:
-            if st.soft:
-                out.add(sid)
-        elif st.controller and types.get(st.controller) in SOFT_TYPES:
-            out.add(sid)
-    return out
+def check_chart(
+    chart: Chart, facts: ControllerFacts | None, stats: ExploreStats | None = None
+) -> list[Problem]:
+    """Every problem with ``chart``; with ``facts``, also against the robot's controllers.
 
-
-def _leaves_of_type(chart: Chart, types: Mapping[str, str], kinds: frozenset[str]) -> set[str]:
-    return {
-        s for s in chart.leaves()
-        if (c := chart.states[s].spec.controller) is not None and types.get(c) in kinds
-    }
-
-
-def check_chart(chart: Chart, facts: ControllerFacts | None) -> list[Problem]:
-    """Every problem with ``chart``; with ``facts``, also against the robot's controllers."""
+    ``stats``, if given, counts the exhaustive check's work (see :class:`ExploreStats`).
+    """
     problems = _check_structure(chart)
     if problems:
         return problems  # the machine cannot be built from a structurally broken chart
+    problems += check_load_guards(chart)
     if facts is not None:
         problems += _check_controllers(chart, facts)
+        problems += check_unattended_states(chart, facts.kinds)
     problems += _check_ambiguity(chart)
     try:
-        relation = explore(chart)
+        relation = explore(chart, stats)
     except Exception as exc:  # python-statemachine's own definition checks
         return [*problems, chart.problem(("statechart",), f"the chart cannot be built: {exc}")]
-    types = facts.types if facts else {}
-    problems += check_relation(chart, relation, types)
+    problems += check_relation(chart, relation, facts.kinds if facts else None)
     return problems
 
 
@@ -209,57 +222,7 @@ def _check_ambiguity(chart: Chart) -> list[Problem]:
     return out
 
 
-# ------------------------------------------------------------------ exhaustive
-def guard_valuations() -> list[GuardValues]:
-    """Every combination of guard values."""
-    names = sorted(GUARDS)
-    return [tuple(zip(names, values, strict=True))
-            for values in itertools.product((False, True), repeat=len(names))]
-
-
-Relation = dict[tuple[str, str, GuardValues], str]
-
-
-def explore(chart: Chart) -> Relation:
-    """Run the real machine on every reachable (state, event, guards); map to the next state."""
-    cls = build_machine_class(chart, graph_checks=False)  # reported below, with lines
-    ok = SwitchResult(True)
-
-    def fresh() -> tuple[StateChart, ChartModel]:
-        model = ChartModel(chart, lambda controller: ok)
-        return cls(model=model), model
-
-    def leaf(machine: StateChart) -> str:
-        values = [v for v in machine.configuration_values if not chart.states[v].is_compound]
-        return str(values[-1])
-
-    machine, _ = fresh()
-    start = leaf(machine)
-    paths: dict[str, list[tuple[str, GuardValues]]] = {start: []}
-    relation: Relation = {}
-    queue = deque([start])
-    while queue:
-        state = queue.popleft()
-        if chart.states[state].spec.final:
-            continue
-        for event in EVENTS:
-            for guards in guard_valuations():
-                machine, model = fresh()
-                for past_event, past_guards in paths[state]:
-                    for name, value in past_guards:
-                        setattr(model, name, value)
-                    machine.send(past_event)
-                for name, value in guards:
-                    setattr(model, name, value)
-                machine.send(event)
-                nxt = leaf(machine)
-                relation[(state, event, guards)] = nxt
-                if nxt not in paths:
-                    paths[nxt] = [*paths[state], (event, guards)]
-                    queue.append(nxt)
-    return relation
-
-
+# ------------------------------------------------------------------ relation
 def _first_transition(chart: Chart, state: str, event: str, guards: GuardValues) -> int | None:
     values = dict(guards)
     for t in chart.transitions_from(state, event):
@@ -271,25 +234,37 @@ def _first_transition(chart: Chart, state: str, event: str, guards: GuardValues)
     return None
 
 
-def check_relation(chart: Chart, relation: Relation, types: Mapping[str, str]) -> list[Problem]:
-    """The safety properties of the observed transition relation."""
+def check_relation(
+    chart: Chart, relation: Relation, kinds: Mapping[str, ControllerKind] | None
+) -> list[Problem]:
+    """The safety properties of the observed transition relation.
+
+    Without ``kinds`` (a chart checked on its own) only reachability and quit are checked.
+    """
     out: list[Problem] = []
     reached = {chart.entry_leaf(chart.spec.initial)} | set(relation.values())
     for sid in chart.leaves():
         if sid not in reached:
             out.append(chart.problem(chart.states[sid].path,
                                      f"state {sid} is not reachable from {chart.spec.initial}"))
-    soft = soft_states(chart, types) if types else set()
     finals = {s for s in chart.leaves() if chart.states[s].spec.final}
-    if types:
+    if kinds is not None:
+        soft = soft_states(chart, kinds)
+        bad_damp = damp_edges_to_stiff(chart, kinds)
         for sid in sorted(reached - soft - finals):
             targets = {relation[(sid, SAFETY_FAULT, g)] for g in guard_valuations()}
             if not targets <= soft:
                 out.append(chart.problem(chart.states[sid].path, (
                     f"stiff state {sid} has no safety-fault edge to a soft state "
                     f"(safety_fault leads to {sorted(targets)})")))
-        policy = _leaves_of_type(chart, types, POLICY_TYPES)
-        standby = _leaves_of_type(chart, types, STANDBY_TYPES)
+            targets = {relation[(sid, DAMP, g)] for g in guard_valuations()}
+            if not targets <= soft and not bad_damp & set(map(id, chart.transitions_from(sid,
+                                                                                        DAMP))):
+                out.append(chart.problem(chart.states[sid].path, (
+                    f"state {sid} can be stiff and has no damp edge to a soft state (damp "
+                    f"leads to {sorted(targets)}); add one on it or on a state containing it")))
+        policy = leaves_of_kind(chart, kinds, ControllerKind.POLICY)
+        standby = leaves_of_kind(chart, kinds, ControllerKind.STANDBY)
         for (src, event, guards), dst in sorted(relation.items()):
             if dst not in policy or dst == src:
                 continue

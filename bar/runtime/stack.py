@@ -20,7 +20,7 @@ from bar.modes.spec import Chart, load_chart
 from bar.runtime.clock import Clock, SimClock, WallClock
 from bar.safety import SafetyMonitor
 from bar.transport import Bus
-from bar.validation import chart_path
+from bar.validation import chart_path, controller_kinds
 
 
 class StackError(BarError):
@@ -81,8 +81,9 @@ def build_stack(
             raise StackError(f"controller {name} failed to configure; see the log above")
     if chart is None:
         chart = load_chart(chart_path(loaded))
-    types = {n: s.type for n, s in cm_spec.controllers.items()}
-    soft = soft_states(chart, types)
+    kinds = controller_kinds({n: s.type for n, s in cm_spec.controllers.items()},
+                             registry or default_registry())
+    soft = soft_states(chart, kinds)
     mode_manager = ModeManager(
         loaded.config.mode_manager, chart, manager, bus, clock.now, soft_states=sorted(soft)
     )

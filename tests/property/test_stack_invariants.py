@@ -30,7 +30,7 @@ from bar.hardware import MockHardware, MockHardwareSpec
 from bar.modes.checks import soft_states
 from bar.msgs import Header, Joy, MITCommand
 from bar.runtime import ControlLoop, build_stack
-from bar.validation import validate_path
+from bar.validation import controller_kinds, validate_path
 
 ROOT = Path(__file__).resolve().parents[2]
 REPORT = validate_path(ROOT / "configs/bar_lite.yaml")
@@ -84,7 +84,7 @@ class StackSession(RuleBasedStateMachine):
         self.mm = self.stack.mode_manager
         self.cm = self.stack.manager
         types = {n: s.type for n, s in LOADED.config.controller_manager.controllers.items()}
-        self.soft = {CHART.controller_of(s) for s in soft_states(CHART, types)}
+        self.soft = {CHART.controller_of(s) for s in soft_states(CHART, controller_kinds(types))}
         self.joy_pub = self.stack.bus.publisher("/joy")
         self.cmd_pub = self.stack.bus.publisher("/remote_policy_controller/command")
         self.held: set[int] = set()

@@ -126,7 +126,8 @@ BROKEN = [
     Broken("quit_not_reachable",
            edit(PARKED, (T_QUIT, T_QUIT.replace("source: any",
                                                 "source: [zero_torque, damping, stiff]")
-                         + "\n    - {event: load, source: zero_torque, target: parked}")),
+                         + "\n    - {event: load, source: zero_torque, target: parked, "
+                                                  "guard: safety_ok}")),
            "no quit (final) state is reachable from parked", "    parked:"),
     Broken("ambiguous_event",
            edit((T_DAMP_STIFF, T_DAMP_STIFF + "\n    - {event: damp, source: stiff, "
