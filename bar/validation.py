@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from bar.config import LoadedConfig, check_file, load_yaml
+from bar.config.bridge_checks import bridged_topic_problems
 from bar.config.checks import Checker, claims_commands
 from bar.config.mode_manager import ModeManagerParams
 from bar.control import ControllerKind, ControllerRegistry
@@ -161,6 +162,10 @@ def validate_path(path: str | Path) -> Report:
         ):
             checker.add(("hardware", key), message)
     _check_policies(checker, loaded)
+    kinds = controller_kinds(
+        {n: s.type for n, s in loaded.config.controller_manager.controllers.items()})
+    for i, message in bridged_topic_problems(loaded.config, kinds, loaded.params):
+        checker.add(("transport", "subscribe", i), message)
     report.problems += checker.problems
     cpath = chart_path(loaded)
     try:

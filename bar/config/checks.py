@@ -229,7 +229,11 @@ def check_controller_manager(
     registry: ControllerRegistry,
     robot: RobotSpec | None,
 ) -> None:
-    """Fallbacks and startup controllers exist; the startup set is soft and unambiguous."""
+    """Fallbacks and startup controllers exist; the startup set is soft and unambiguous.
+
+    Soft means what each type declares (:meth:`ControllerRegistry.kind`); an unknown type
+    counts as stiff.
+    """
     names = list(cm.controllers)
     for name, spec in cm.controllers.items():
         for i, fb in enumerate(spec.fallback_controllers):
@@ -246,12 +250,30 @@ def check_controller_manager(
                 f"no {DEFAULT_STARTUP} is defined: the robot needs a soft controller active at "
                 "start (or list one in startup_controllers)",
             )
+        elif cm.controllers[DEFAULT_STARTUP].type and (
+            kind := registry.kind_or_stiff(cm.controllers[DEFAULT_STARTUP].type)
+        ).is_stiff:
+            checker.add(
+                (*CM_PATH, "controllers", DEFAULT_STARTUP, "type"),
+                f"{DEFAULT_STARTUP} is activated at start, but its type "
+                f"{cm.controllers[DEFAULT_STARTUP].type} is a {kind.value} controller: the "
+                "robot would be stiff from the first tick",
+            )
         return
     for i, name in enumerate(cm.startup_controllers):
         if name not in cm.controllers:
             checker.add(
                 (*CM_PATH, "startup_controllers", i),
                 f"startup controller {name!r} is not defined{_closest(name, names)}",
+            )
+        elif cm.controllers[name].type and (
+            kind := registry.kind_or_stiff(cm.controllers[name].type)
+        ).is_stiff:
+            checker.add(
+                (*CM_PATH, "startup_controllers", i),
+                f"startup controller {name} is a {kind.value} controller "
+                f"({cm.controllers[name].type}): the robot would be stiff from the first tick, "
+                "before the mode manager runs; start soft (zero torque or damping)",
             )
     if robot is None:
         return

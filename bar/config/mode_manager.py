@@ -7,34 +7,37 @@ dotted ROS form (``joy.damp_button: 2``) is accepted as well as the nested one.
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import Field, model_validator
 
 from bar.spec import StrictSpec
 
 DEFAULT_CHART = "../statecharts/mode_manager.yaml"
+Button = Annotated[int, Field(ge=0, le=255)]
+"""A gamepad button index."""
 
 
 class JoyBindings(StrictSpec):
     """Gamepad bindings, Xbox layout (A=0, B=1, X=2, Y=3, L1=4, R1=5, BACK=6)."""
 
-
-    damp_button: int = Field(default=2, ge=0, description="DAMP (X).")
-    quit_button: int = Field(default=6, ge=0, description="QUIT (BACK).")
-    load_combo_remote: list[int] = Field(default=[4, 0], min_length=2, max_length=2,
+    damp_button: int = Field(default=2, ge=0, le=255, description="DAMP (X), [0, 255].")
+    quit_button: int = Field(default=6, ge=0, le=255, description="QUIT (BACK), [0, 255].")
+    load_combo_remote: list[Button] = Field(default=[4, 0], min_length=2, max_length=2,
                                          description="LOAD, remote-paired (L1+A).")
-    load_combo_locomotion: list[int] = Field(default=[4, 1], min_length=2, max_length=2,
+    load_combo_locomotion: list[Button] = Field(default=[4, 1], min_length=2, max_length=2,
                                              description="LOAD, locomotion-paired (L1+B).")
-    start_combo_remote: list[int] = Field(default=[5, 0], min_length=2, max_length=2,
+    start_combo_remote: list[Button] = Field(default=[5, 0], min_length=2, max_length=2,
                                           description="START_REMOTE (R1+A).")
-    start_combo_locomotion: list[int] = Field(default=[5, 1], min_length=2, max_length=2,
+    start_combo_locomotion: list[Button] = Field(default=[5, 1], min_length=2, max_length=2,
                                               description="START_LOCOMOTION (R1+B).")
     button_count: int = Field(
-        default=11, ge=1, description="bar: buttons the pad reports; bindings must be below it."
+        default=11, ge=1, le=256,
+        description="bar: buttons the pad reports, [1, 256]; bindings must be below it.",
     )
     lost_timeout_s: float = Field(
-        default=0.5, gt=0, description="bar: no /joy for this long means the pad is lost."
+        default=0.5, ge=0.01, le=10,
+        description="bar: no /joy for this long (s, [0.01, 10]) means the pad is lost.",
     )
     on_lost: Literal["damp", "none"] = Field(
         default="damp", description="bar: what a lost pad means (after one was seen)."
@@ -60,8 +63,10 @@ class JoyBindings(StrictSpec):
 class ModeManagerParams(StrictSpec):
     """Parameters of the mode manager."""
 
-
-    tick_rate_hz: float = Field(default=50.0, gt=0, description="Timer rate, Hz.")
+    tick_rate_hz: float = Field(
+        default=50.0, ge=1, le=1000,
+        description="Timer rate, Hz, [1, 1000] (and at most the control rate).",
+    )
     controller_manager: str = Field(default="/controller_manager", description="CM namespace.")
     statechart: str = Field(
         default=DEFAULT_CHART, description="The chart file, relative to the robot file."

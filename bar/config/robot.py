@@ -8,7 +8,7 @@ controller's own model there too.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
 
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 
@@ -21,23 +21,29 @@ from bar.safety.spec import SafetySpec
 from bar.spec import StrictSpec
 from bar.transport.spec import TransportSpec
 
+Position = Annotated[float, Field(ge=-1000, le=1000)]
+"""A joint position, rad (within ±1000: about 160 turns)."""
+
 
 class Spec(StrictSpec):
     """Base of every section of the robot file (see :class:`bar.spec.StrictSpec`)."""
-
 
 class JointSpec(Spec):
     """One joint, in command order, with its limits."""
 
     name: str = Field(min_length=1)
-    position_limits: tuple[float, float] = Field(description="[lower, upper], rad.")
-    velocity_limit: float = Field(gt=0, description="rad/s.")
-    effort_limit: float = Field(gt=0, description="N m.")
+    position_limits: tuple[Position, Position] = Field(
+        description="[lower, upper], rad, each within ±1000."
+    )
+    velocity_limit: float = Field(gt=0, le=1000, description="rad/s, (0, 1000].")
+    effort_limit: float = Field(gt=0, le=10_000, description="N m, (0, 10000].")
     stiffness_limit: float | None = Field(
-        default=None, gt=0, description="Largest K_p accepted, N m/rad (default: robot's)."
+        default=None, gt=0, le=10_000,
+        description="Largest K_p accepted, N m/rad, (0, 10000] (default: robot's).",
     )
     damping_limit: float | None = Field(
-        default=None, gt=0, description="Largest K_d accepted, N m s/rad (default: robot's)."
+        default=None, gt=0, le=1000,
+        description="Largest K_d accepted, N m s/rad, (0, 1000] (default: robot's).",
     )
 
     @field_validator("position_limits")
@@ -56,8 +62,12 @@ class RobotSpec(Spec):
 
     name: str = Field(min_length=1)
     joints: list[JointSpec] = Field(min_length=1)
-    stiffness_limit: float = Field(default=500.0, gt=0, description="Default K_p limit.")
-    damping_limit: float = Field(default=50.0, gt=0, description="Default K_d limit.")
+    stiffness_limit: float = Field(
+        default=500.0, gt=0, le=10_000, description="Default K_p limit, N m/rad, (0, 10000]."
+    )
+    damping_limit: float = Field(
+        default=50.0, gt=0, le=1000, description="Default K_d limit, N m s/rad, (0, 1000]."
+    )
 
     @model_validator(mode="after")
     def _unique_names(self, info: ValidationInfo) -> RobotSpec:
@@ -103,7 +113,9 @@ class ControllerSpec(Spec):
 class ControllerManagerSpec(Spec):
     """The controller manager: rate, controllers, and which start active."""
 
-    update_rate: float = Field(default=500.0, gt=0, description="Control loop rate, Hz.")
+    update_rate: float = Field(
+        default=500.0, ge=1, le=10_000, description="Control loop rate, Hz, [1, 10000]."
+    )
     controllers: dict[str, ControllerSpec] = Field(default_factory=dict)
     ros2_parameters: str | None = Field(
         default=None,

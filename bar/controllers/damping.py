@@ -27,7 +27,8 @@ class DampingParams(ControllerParams):
         description="Per-joint damping K_d (N m s/rad). Empty → use damping_scalar.",
     )
     damping_scalar: float = Field(
-        default=1.0, ge=0.0, description="K_d (N m s/rad) for every joint when damping is empty."
+        default=1.0, ge=0.0, le=1000,
+        description="K_d (N m s/rad, [0, 1000]) for every joint when damping is empty.",
     )
 
     def issues(self) -> list[tuple[str, str]]:

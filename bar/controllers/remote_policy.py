@@ -51,10 +51,13 @@ class RemotePolicyParams(ControllerParams):
     stale_command_timeout_ms: int = Field(
         default=100,
         ge=1,
-        description="Staleness window (ms) from the command's arrival at the subscription.",
+        le=10_000,
+        description="Staleness window (ms, [1, 10000]) from the command's arrival at the "
+        "subscription.",
     )
     passive_damping: float = Field(
-        default=1.0, ge=0.0, description="bar: K_d (N m s/rad) of the passive stale policy."
+        default=1.0, ge=0.0, le=1000,
+        description="bar: K_d (N m s/rad, [0, 1000]) of the passive stale policy.",
     )
 
 

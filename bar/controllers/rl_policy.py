@@ -53,8 +53,12 @@ class RLPolicyParams(ControllerParams):
     action_scale: list[float] = Field(description="Per-joint action scale (rad per unit).")
     stiffness: list[float] = Field(description="Per-joint K_p (N m/rad) written every tick.")
     damping: list[float] = Field(description="Per-joint K_d (N m s/rad) written every tick.")
-    observation_dim: int = Field(default=0, ge=0, description="0 → ConstantHoldPolicy.")
-    action_dim: int = Field(default=0, ge=0, description="0 → ConstantHoldPolicy.")
+    observation_dim: int = Field(
+        default=0, ge=0, le=1_000_000, description="0 → ConstantHoldPolicy; at most 10⁶."
+    )
+    action_dim: int = Field(
+        default=0, ge=0, le=1_000_000, description="0 → ConstantHoldPolicy; at most 10⁶."
+    )
     imu_topic: str = Field(default="/imu/data", description="Where the IMU is read from.")
     policy: str | None = Field(
         default=None, description="bar: the ONNX policy file, relative to the robot file."

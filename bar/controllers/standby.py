@@ -43,10 +43,12 @@ class StandbyParams(ControllerParams):
     target_stiffness: list[float] = Field(description="Per-joint target K_p (N m/rad).")
     target_damping: list[float] = Field(description="Per-joint target K_d (N m s/rad).")
     segment_durations: list[float] = Field(
-        min_length=1, description="Seconds per pose segment; its length is the segment count."
+        min_length=1,
+        description="Seconds per pose segment (> 0 each); its length is the segment count.",
     )
     state_publish_rate: float = Field(
-        default=50.0, gt=0.0, description="bar: rate (Hz) of ~/state between segment changes."
+        default=50.0, gt=0.0, le=1000,
+        description="bar: rate (Hz, (0, 1000]) of ~/state between segment changes.",
     )
     pose_segments: dict[int, list[float]] = Field(
         default_factory=dict, exclude=True, description="pose_segment_<i>, gathered by index."

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,16 +26,23 @@ from bar.spec import StrictSpec
 class MockHardwareSpec(StrictSpec):
     """The ``hardware:`` section for ``type: mock``."""
 
-
     type: Literal["mock"] = "mock"
-    inertia: float = Field(default=0.05, gt=0, description="Rotor inertia of every joint, kg m².")
-    friction: float = Field(default=0.1, ge=0, description="Viscous friction, N m s/rad.")
-    gravity_torque: float = Field(
-        default=0.0, ge=0, description="Peak gravity torque g in g·sin(q), N m."
+    inertia: float = Field(
+        default=0.05, ge=1e-6, le=100,
+        description="Rotor inertia of every joint, kg m², [1e-6, 100].",
     )
-    substeps: int = Field(default=4, ge=1, description="Integration steps per control tick.")
-    initial_position: list[float] | None = Field(
-        default=None, description="Joint positions at start (rad); default all zeros."
+    friction: float = Field(
+        default=0.1, ge=0, le=1000, description="Viscous friction, N m s/rad, [0, 1000]."
+    )
+    gravity_torque: float = Field(
+        default=0.0, ge=0, le=10_000,
+        description="Peak gravity torque g in g·sin(q), N m, [0, 10000].",
+    )
+    substeps: int = Field(
+        default=4, ge=1, le=1000, description="Integration steps per control tick, [1, 1000]."
+    )
+    initial_position: list[Annotated[float, Field(ge=-1000, le=1000)]] | None = Field(
+        default=None, description="Joint positions at start (rad, ±1000); default all zeros."
     )
 
     def create(self, joints: Sequence[JointLimits], base_dir: Path) -> MockHardware:

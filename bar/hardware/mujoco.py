@@ -42,7 +42,6 @@ INSTABILITY_WARNINGS = tuple(
 class MujocoHardwareSpec(StrictSpec):
     """The ``hardware:`` section for ``type: mujoco``."""
 
-
     type: Literal["mujoco"] = "mujoco"
     model: str = Field(description="MJCF file, relative to the robot file.")
     base: Literal["fixed", "floating"] = Field(
@@ -52,7 +51,8 @@ class MujocoHardwareSpec(StrictSpec):
         default=None, description="The base body; default: the first body with joints."
     )
     timestep: float | None = Field(
-        default=None, gt=0, description="Physics step (s); default: the model's."
+        default=None, ge=1e-5, le=0.1,
+        description="Physics step, s, [1e-5, 0.1]; default: the model's.",
     )
     keyframe: str | None = Field(default=None, description="Initial state from this keyframe.")
     imu_orientation_sensor: str = "imu_quat"

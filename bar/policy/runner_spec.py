@@ -26,9 +26,13 @@ class PianoSpec(StrictSpec):
     )
     key_name_prefix: str = Field(default="key_", description="Key joint names: prefix + note.")
     press_threshold: float = Field(
-        default=0.5, description="A key whose position is at least this is pressed."
+        default=0.5, ge=-10, le=10,
+        description="A key whose position (the key joint's, [-10, 10]) is at least this is "
+        "pressed.",
     )
-    report_every_s: float = Field(default=5.0, gt=0, description="Log the scores this often.")
+    report_every_s: float = Field(
+        default=5.0, gt=0, le=3600, description="Log the scores this often, s, (0, 3600]."
+    )
 
 
 class PolicyRunnerSpec(StrictSpec):

@@ -31,6 +31,8 @@ STACK_PUBLISHES = (
 STACK_SUBSCRIBES = ("/remote_policy_controller/command", "/joy")
 """Topics the stack takes from Zenoh by default."""
 _ENDPOINT = re.compile(r"^[a-z0-9]+/\S+$")
+_PORT = re.compile(r":(\d+)$")
+"""The port of an endpoint ``proto/host:port`` (Zenoh options after ``#`` removed)."""
 _TOPIC = re.compile(r"^/[A-Za-z0-9_]+(/[A-Za-z0-9_]+)*$")
 
 
@@ -57,6 +59,9 @@ class TransportSpec(StrictSpec):
         for e in endpoints:
             if not _ENDPOINT.match(e):
                 raise ValueError(f"{e!r} is not a Zenoh endpoint like {DEFAULT_ENDPOINT}")
+            port = _PORT.search(e.split("#", 1)[0])
+            if port and not 1 <= int(port[1]) <= 65535:
+                raise ValueError(f"{e!r}: port {port[1]} is not a TCP/UDP port (1 to 65535)")
         return endpoints
 
     @field_validator("publish", "subscribe")

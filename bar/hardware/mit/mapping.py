@@ -38,13 +38,19 @@ MAX_STANDARD_ID = 0x7FF
 class RangeOverrides(StrictSpec):
     """Fields that override a model's figures (absent: the model's value)."""
 
-    position_max: float | None = Field(default=None, gt=0, description="± rad.")
-    velocity_max: float | None = Field(default=None, gt=0, description="± rad/s.")
-    kp_max: float | None = Field(default=None, gt=0, description="N m/rad, from 0.")
-    kd_max: float | None = Field(default=None, gt=0, description="N m s/rad, from 0.")
-    torque_max: float | None = Field(default=None, gt=0, description="± N m.")
+    position_max: float | None = Field(default=None, gt=0, le=1000,
+                                       description="± rad, (0, 1000].")
+    velocity_max: float | None = Field(default=None, gt=0, le=10_000,
+                                       description="± rad/s, (0, 10000].")
+    kp_max: float | None = Field(default=None, gt=0, le=100_000,
+                                 description="N m/rad, from 0; (0, 100000].")
+    kd_max: float | None = Field(default=None, gt=0, le=10_000,
+                                 description="N m s/rad, from 0; (0, 10000].")
+    torque_max: float | None = Field(default=None, gt=0, le=100_000,
+                                     description="± N m, (0, 100000].")
     max_temperature_c: float | None = Field(
-        default=None, gt=0, description="A reported temperature at or above this is a fault, °C."
+        default=None, gt=0, le=300,
+        description="A reported temperature at or above this is a fault, °C, (0, 300].",
     )
 
     def apply(self, model: MotorModel, name: str | None = None) -> MotorModel:
@@ -103,8 +109,12 @@ class MotorSpec(RangeOverrides):
     direction: Literal[1, -1] = Field(
         default=1, description="−1: the motor turns against the joint."
     )
-    zero_offset: float = Field(default=0.0, description="Motor reading at joint zero, rad.")
-    gear_ratio: float = Field(default=1.0, gt=0, description="Motor turns per joint turn.")
+    zero_offset: float = Field(
+        default=0.0, ge=-1000, le=1000, description="Motor reading at joint zero, rad, ±1000."
+    )
+    gear_ratio: float = Field(
+        default=1.0, ge=0.01, le=1000, description="Motor turns per joint turn, [0.01, 1000]."
+    )
 
 
 @dataclass(frozen=True, slots=True)

@@ -88,18 +88,23 @@ class MitCanHardwareSpec(StrictSpec):
         default_factory=dict, description="Per-bus settings, by bus name (= python-can channel)."
     )
     reply_timeout_ms: float = Field(
-        default=20.0, gt=0, description="A motor silent this long is a fault."
+        default=20.0, ge=0.1, le=1000,
+        description="A motor silent this long (ms, [0.1, 1000]) is a fault.",
     )
     reply_window_ms: float = Field(
-        default=1.0, gt=0,
-        description="How long each tick waits for its replies after sending, ms.",
+        default=1.0, gt=0, le=100,
+        description="How long each tick waits for its replies after sending, ms, (0, 100].",
     )
     start_timeout_ms: float = Field(
-        default=100.0, gt=0, description="Wait for answers to enter-motor-mode, per try, ms."
+        default=100.0, gt=0, le=10_000,
+        description="Wait for answers to enter-motor-mode, per try, ms, (0, 10000].",
     )
-    start_attempts: int = Field(default=3, ge=1, description="Tries of enter-motor-mode.")
+    start_attempts: int = Field(
+        default=3, ge=1, le=100, description="Tries of enter-motor-mode, [1, 100]."
+    )
     send_timeout_ms: float = Field(
-        default=0.5, ge=0, description="Longest a send may block on a full transmit queue, ms."
+        default=0.5, ge=0, le=100,
+        description="Longest a send may block on a full transmit queue, ms, [0, 100].",
     )
     simulate: bool | None = Field(
         default=None,

@@ -177,7 +177,7 @@ def test_ros_file_path_is_relative_to_the_robot_file(tmp_path, robot_text, ros2_
     ros.write_text(edit(ros2_text, "update_rate: 500", "update_rate: -1"))
     problem = only_problem(robot)
     assert problem.location.file == str(ros), "named without the ../ detour"
-    assert problem.message == "must be greater than 0, got -1"
+    assert problem.message == "must be at least 1, got -1"
 
 
 def test_empty_ros_parameters_path_is_refused(write, robot_text):
