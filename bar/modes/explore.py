@@ -1,8 +1,9 @@
 """Run the real machine on every reachable (state, event, guard values): the transition relation.
 
 This is the exhaustive half of ``bar validate``'s chart check (:mod:`bar.modes.checks` reads
-the relation). It drives the very python-statemachine class the mode manager runs, so what
-it observes is what the robot would do.
+the relation). It drives the python-statemachine class the mode manager runs (built from
+the same definition, with final states kept open, see :func:`_explorer_class`), so what it
+observes is what the robot would do.
 
 It scales linearly with the chart: the machine class is built once and one machine runs
 every event. Before each event the machine is put back in the state under test by writing
@@ -23,9 +24,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from statemachine import StateChart
+from statemachine.io import create_machine_class_from_definition
 
 from bar.control import SwitchResult
-from bar.modes.machine import ChartModel, build_machine_class
+from bar.modes.machine import ChartModel, machine_definition
 from bar.modes.spec import EVENTS, GUARDS, Chart, parse_guard
 
 GuardValues = tuple[tuple[str, bool], ...]
@@ -48,7 +50,7 @@ class ExploreStats:
     machine_classes: int = 0
     """python-statemachine classes built (one per call)."""
     machines: int = 0
-    """Machine instances created (one, plus one after each event that ended the run)."""
+    """Machine instances created (one; a new one only if an event ever ended the run)."""
     sends: int = 0
     """Events sent to a machine."""
     states: int = 0
@@ -59,6 +61,31 @@ def _relevant_guards(chart: Chart, state: str, event: str) -> list[str]:
     """The guards a transition that ``event`` can take from ``state`` depends on."""
     names = {parse_guard(t.guard)[0] for t in chart.transitions_from(state, event) if t.guard}
     return sorted(n for n in names if n in GUARDS)
+
+
+def _explorer_class(chart: Chart) -> type[StateChart]:
+    """The mode manager's machine class, except that final states do not end the run.
+
+    A machine that entered a final state ignores every later event for good, so each quit
+    would cost a new machine (and a chart of n states n instances, each O(n) to build).
+    Events are never sent *from* a final state, so where an event leads is the same; the
+    definition is otherwise the one :func:`~bar.modes.machine.build_machine_class` builds.
+    python-statemachine's own graph checks are off: :mod:`bar.modes.checks` reports those
+    with the offending state's line.
+    """
+
+    def unfinal(states: dict[str, Any]) -> None:
+        for node in states.values():
+            if node.pop("final", False):
+                node.setdefault("on", {})
+            unfinal(node.get("states", {}))
+
+    definition = copy.deepcopy(machine_definition(chart))
+    unfinal(definition)
+    return create_machine_class_from_definition(  # type: ignore[no-any-return]
+        chart.spec.name, states=definition, validate_disconnected_states=False,
+        validate_trap_states=False, validate_final_reachability=False,
+    )
 
 
 def _configuration(model: ChartModel) -> Any:
@@ -73,7 +100,7 @@ def _restore(model: ChartModel, configuration: Any) -> None:
 def explore(chart: Chart, stats: ExploreStats | None = None) -> Relation:
     """Map every reachable (atomic state, event, guard values) to the atomic state it leads to."""
     stats = stats if stats is not None else ExploreStats()
-    cls = build_machine_class(chart, graph_checks=False)  # reported by the checks, with lines
+    cls = _explorer_class(chart)
     stats.machine_classes += 1
     ok = SwitchResult(True)
     model = ChartModel(chart, lambda controller: ok)

@@ -133,6 +133,5 @@ def test_the_exhaustive_check_does_linear_work_in_the_number_of_states(
     assert stats.states == n - 1  # every non-final state, each explored once
     bound = (n - 1) * len(EVENTS) * 2 ** len(GUARDS)
     assert stats.sends <= bound
-    # the machine is restored per state, never rebuilt per event: one instance, plus one
-    # each time a quit ended the run
-    assert stats.machines <= n
+    # the machine is restored per state, never rebuilt per event or per state
+    assert stats.machines == 1
