@@ -72,7 +72,8 @@ class StateSpec(StrictSpec):
     final: bool = Field(default=False, description="Entering it ends the run.")
     soft: bool | None = Field(
         default=None,
-        description="Whether the controller is soft (no stiffness); default: from its type.",
+        description="Default: the controller's declared kind. false makes a soft controller "
+        "count as stiff (checked as such); true on a stiff controller is an error.",
     )
     description: str = ""
 

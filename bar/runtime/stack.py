@@ -10,7 +10,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from bar.config import LoadedConfig
-from bar.control import ControllerManager, ControllerRegistry, ReturnType, Strictness
+from bar.control import (
+    ControllerKind,
+    ControllerManager,
+    ControllerRegistry,
+    ReturnType,
+    Strictness,
+)
 from bar.controllers import default_registry
 from bar.errors import BarError
 from bar.hardware import Hardware
@@ -90,9 +96,12 @@ def build_stack(
     safety = SafetyMonitor(loaded.config.safety, loaded.robot.joint_limits(), bus)
     error_controller = chart.controller_of(chart.spec.error_state)
     initial_controller = chart.controller_of(chart.spec.initial)
-    soft_controllers = tuple(
-        dict.fromkeys(c for c in (error_controller, initial_controller) if c is not None)
-    )
+    # validate guarantees both are soft; the kind is checked again so that the supervisor
+    # never falls back to a stiff controller whatever the chart says.
+    soft_controllers = tuple(dict.fromkeys(
+        c for c in (error_controller, initial_controller)
+        if c is not None and kinds.get(c, ControllerKind.STIFF).is_soft
+    ))
     return Stack(loaded, bus, clock, hardware, manager, safety, chart, mode_manager,
                  soft_controllers)
 

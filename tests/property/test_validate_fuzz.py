@@ -11,6 +11,7 @@ from __future__ import annotations
 import io
 import math
 import shutil
+import signal
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +19,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from ruamel.yaml import YAML
 
+from bar.errors import Problem
 from bar.validation import validate_path
 
 _YAML = YAML(typ="safe", pure=True)
@@ -36,6 +38,8 @@ def dump(data: Any) -> str:
 ROOT = Path(__file__).resolve().parents[2]
 ROBOT = load((ROOT / "configs/bar_lite.yaml").read_text())
 CHART = load((ROOT / "statecharts/mode_manager.yaml").read_text())
+HANG_S = 60
+"""Generous: one validate takes well under a second, even on a loaded machine."""
 SETTINGS = settings(max_examples=15, deadline=None,
                     suppress_health_check=[HealthCheck.function_scoped_fixture,
                                            HealthCheck.too_slow])
@@ -74,10 +78,27 @@ def put(data: Any, path: tuple[Any, ...], value: Any) -> None:
     data[path[-1]] = value
 
 
-def validate(tmp: Path, robot: dict[str, Any], chart: dict[str, Any]) -> list[Any]:
-    report = validate_path(setup(tmp, robot, chart))  # a traceback fails the test
+class Hang(Exception):
+    """validate took longer than HANG_S on one file."""
+
+
+def _alarm(signum: int, frame: Any) -> None:
+    raise Hang(f"validate did not finish within {HANG_S} s")
+
+
+def validate(tmp: Path, robot: dict[str, Any], chart: dict[str, Any]) -> list[Problem]:
+    """validate_path on the mutated files: located problems only, no traceback, no hang."""
+    path = setup(tmp, robot, chart)
+    previous = signal.signal(signal.SIGALRM, _alarm)
+    signal.alarm(HANG_S)
+    try:
+        report = validate_path(path)  # any exception (a traceback) fails the test
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
     for p in report.problems:
-        assert p.location is not None or p.message, p
+        assert isinstance(p, Problem) and p.message, p
+        assert p.location is not None, f"unlocated problem: {p}"
     return report.problems
 
 

@@ -128,23 +128,18 @@ def test_a_bridged_subscription_on_an_internal_topic_is_refused(
 # ---------------------------------------------------------- third-party kinds
 PLUGIN = '''
 from pydantic import Field
-from bar.control import ControllerKind, ReturnType, all_command_interfaces
+
+from bar.control import ControllerInterface, ControllerKind, ReturnType, all_command_interfaces
 from bar.controllers.params import ControllerParams
 
 
 class GentleParams(ControllerParams):
     damping: list[float] = Field(default_factory=list)
-    fallback_hint: str = ""
-
-
-class GentleDamper:
-    pass
-
-
-from bar.control import ControllerInterface
 
 
 class GentleDamper(ControllerInterface):
+    """A soft third-party controller: zero stiffness, zero torque."""
+
     Params = GentleParams
     kind = ControllerKind.SOFT
 
@@ -157,6 +152,8 @@ class GentleDamper(ControllerInterface):
 
 
 class Grabber(GentleDamper):
+    """The same plugin declaring itself stiff."""
+
     kind = ControllerKind.STIFF
 '''
 
@@ -193,4 +190,18 @@ def test_a_third_party_stiff_controller_bound_to_error_state_is_refused(
     messages = [p.message for p in report.problems]
     assert any("error_state damping is bound to a stiff controller" in m for m in messages), (
         messages)
+    assert all(p.location is not None for p in report.problems)
+
+
+def test_a_stiff_type_under_the_default_startup_name_is_refused_twice(robot_dir: Path) -> None:
+    """zero_torque_controller made a policy: the startup set and the chart's initial state."""
+    text = edit(BAR_LITE.read_text(), "type: bar/ZeroTorqueController",
+                "type: bar/RemotePolicyController")
+    report = validate_path(robot_copy(robot_dir, text))
+    by_path = {p.path: p.message for p in report.problems}
+    assert "robot would be stiff from the first tick" in by_path[
+        "controller_manager.controllers.zero_torque_controller.type"]
+    assert by_path["statechart.initial"].startswith(
+        "initial zero_torque is bound to a stiff controller: zero_torque_controller is a "
+        "policy controller")
     assert all(p.location is not None for p in report.problems)

@@ -41,15 +41,16 @@ def line_of(text: str, needle: str) -> int:
     return next(i for i, line in enumerate(text.splitlines(), 1) if needle in line)
 
 
+FINAL_CONTROLLER = "controller: standby_controller  # final"
+
 CASES = [
     ("error_state_stiff", edit(("error_state: damping", "error_state: standby")),
      "error_state standby is bound to a stiff controller", "error_state: standby"),
     ("initial_stiff", edit(("initial: zero_torque", "initial: stiff")),
      "initial stiff is bound to a stiff controller", "initial: stiff"),
     ("final_stiff", edit(("      final: true\n      controller: damping_controller",
-                          "      final: true\n      controller: standby_controller")),
-     "final state finished is bound to a stiff controller", "controller: standby_controller\n"
-     .strip() + "__final"),
+                          "      final: true\n      " + FINAL_CONTROLLER)),
+     "final state finished is bound to a stiff controller", FINAL_CONTROLLER),
     ("load_without_guard", edit((T_LOAD, T_LOAD.replace(", guard: safety_ok", ""))),
      "a load transition needs guard: safety_ok", "event: load"),
     ("load_with_negated_guard", edit((T_LOAD, T_LOAD.replace("safety_ok", "not safety_ok"))),
@@ -79,12 +80,7 @@ def test_each_stiffness_rule_refuses_its_chart_at_the_offending_line(
     problems = check_chart(load_chart(path), facts)
     hits = [p for p in problems if message in p.message]
     assert len(hits) == 1, [str(p) for p in problems]
-    if at.endswith("__final"):
-        lines = text.splitlines()
-        expected = next(i for i, line in enumerate(lines, 1)
-                        if "standby_controller" in line and "final" in lines[i - 2])
-    else:
-        expected = line_of(text, at)
+    expected = line_of(text, at)
     assert hits[0].location is not None
     assert (hits[0].location.file, hits[0].location.line) == (str(path), expected), str(hits[0])
 
