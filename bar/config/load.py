@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -160,7 +161,9 @@ def _check_file(
     try:
         config = RobotConfig.model_validate(data, context={DEFER_CHECKS: True})
     except ValidationError as exc:
-        checker.problems += validation_problems(exc, data, positions, (), RobotConfig)
+        checker.problems += validation_problems(
+            exc, data, positions, (), RobotConfig, _dotted_keys_as_written(data)
+        )
     check_robot_joints(checker, data.get("robot"))
     robot = config.robot if config else _robot_or_none(data)
     cm_raw = data.get("controller_manager")
@@ -181,6 +184,24 @@ def _check_file(
         return None, checker.problems
     startup = startup_controllers(config.controller_manager, params, registry, robot)
     return LoadedConfig(path, config, params, startup, positions, data), []
+
+
+def _dotted_keys_as_written(data: dict[str, Any]) -> Callable[[KeyPath], KeyPath]:
+    """Map an error in ``mode_manager.joy.X`` back to ``joy.X`` when the file wrote it dotted.
+
+    The mode manager takes the seed's dotted ROS names (``joy.lost_timeout_s: 0.5``) as well
+    as the nested form; without this an error in a dotted key would point at its section.
+    """
+    section = data.get("mode_manager")
+    dotted = {k for k in section if isinstance(k, str) and "." in k} if isinstance(
+        section, dict) else set()
+
+    def remap(loc: KeyPath) -> KeyPath:
+        if len(loc) >= 3 and loc[0] == "mode_manager" and f"{loc[1]}.{loc[2]}" in dotted:
+            return ("mode_manager", f"{loc[1]}.{loc[2]}", *loc[3:])
+        return loc
+
+    return remap
 
 
 EXPECTED_LAYOUT = "a robot file is a mapping with robot:, hardware: and controller_manager:"

@@ -48,6 +48,8 @@ NUMBERS = [
      "at least 1"),
     ("joy_lost_timeout", "\nmode_manager:\n  joy: {lost_timeout_s: .inf}\n", "lost_timeout_s",
      "finite"),
+    ("joy_lost_timeout_dotted", "\nmode_manager:\n  joy.lost_timeout_s: .inf\n",
+     "joy.lost_timeout_s", "finite"),
     ("bool_as_number", "\nmode_manager:\n  tick_rate_hz: true\n", "tick_rate_hz: true",
      "expected a number"),
     ("string_as_number", "\nmode_manager:\n  tick_rate_hz: '50'\n", "tick_rate_hz: '50'",
@@ -69,6 +71,7 @@ def test_meaningless_numbers_are_located_errors(
     problem = report.problems[0]
     assert message in problem.message
     assert problem.location is not None and problem.location.line == line_of(text, marker)
+    assert problem.path.endswith(marker.split(":")[0].split(" ")[0].replace("{", ""))
 
 
 @pytest.mark.parametrize(("old", "new", "message"), [
