@@ -11,11 +11,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from bar.control import (
-    DAMPING,
-    POSITION,
-    ReturnType,
-)
+from bar.control import DAMPING, POSITION, ControllerKind, ReturnType
 from bar.controllers.mode_controller import ModeController
 from bar.controllers.params import ControllerParams
 
@@ -31,7 +27,8 @@ class DampingParams(ControllerParams):
         description="Per-joint damping K_d (N m s/rad). Empty → use damping_scalar.",
     )
     damping_scalar: float = Field(
-        default=1.0, ge=0.0, description="K_d (N m s/rad) for every joint when damping is empty."
+        default=1.0, ge=0.0, le=1000,
+        description="K_d (N m s/rad, [0, 1000]) for every joint when damping is empty.",
     )
 
     def issues(self) -> list[tuple[str, str]]:
@@ -45,6 +42,7 @@ class DampingController(ModeController):
     """Holds the captured position with zero stiffness and per-joint damping."""
 
     Params = DampingParams
+    kind = ControllerKind.SOFT
     params: DampingParams
 
     def on_configure(self) -> ReturnType:

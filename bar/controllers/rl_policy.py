@@ -24,13 +24,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from pydantic import Field
 
-from bar.control import (
-    DAMPING,
-    POSITION,
-    STIFFNESS,
-    VELOCITY,
-    ReturnType,
-)
+from bar.control import DAMPING, POSITION, STIFFNESS, VELOCITY, ControllerKind, ReturnType
 from bar.controllers.mode_controller import ModeController
 from bar.controllers.params import ControllerParams
 from bar.msgs import Imu
@@ -60,8 +54,12 @@ class RLPolicyParams(ControllerParams):
     action_scale: list[float] = Field(description="Per-joint action scale (rad per unit).")
     stiffness: list[float] = Field(description="Per-joint K_p (N m/rad) written every tick.")
     damping: list[float] = Field(description="Per-joint K_d (N m s/rad) written every tick.")
-    observation_dim: int = Field(default=0, ge=0, description="0 → ConstantHoldPolicy.")
-    action_dim: int = Field(default=0, ge=0, description="0 → ConstantHoldPolicy.")
+    observation_dim: int = Field(
+        default=0, ge=0, le=1_000_000, description="0 → ConstantHoldPolicy; at most 10⁶."
+    )
+    action_dim: int = Field(
+        default=0, ge=0, le=1_000_000, description="0 → ConstantHoldPolicy; at most 10⁶."
+    )
     imu_topic: str = Field(default="/imu/data", description="Where the IMU is read from.")
     base_state_topic: str | None = Field(
         default=None,
@@ -140,6 +138,7 @@ class RLPolicyController(ModeController):
     """Runs a :class:`~bar.policy.Policy` or an ONNX policy and maps its action to MIT commands."""
 
     Params = RLPolicyParams
+    kind = ControllerKind.POLICY
     params: RLPolicyParams
 
     def make_policy(self) -> Policy:

@@ -30,7 +30,7 @@ from typing import Literal
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from bar.control.interfaces import DAMPING, EFFORT, POSITION, STIFFNESS, VELOCITY
 from bar.control.limits import JointLimits
@@ -38,6 +38,7 @@ from bar.errors import HardwareError
 from bar.hardware.base import HardwareState
 from bar.hardware.mujoco_base import BaseWatch
 from bar.hardware.mujoco_model import ModelError, load_model
+from bar.spec import StrictSpec
 
 log = logging.getLogger(__name__)
 
@@ -48,10 +49,8 @@ INSTABILITY_WARNINGS = tuple(
 """MuJoCo resets the simulation when it sees these; for bar they mean it went unstable."""
 
 
-class SupportSpec(BaseModel):
+class SupportSpec(StrictSpec):
     """``hardware.support``: a simulated gantry for a floating base (see docs/sim.md)."""
-
-    model_config = ConfigDict(extra="forbid")
 
     type: Literal["weld"] = Field(
         default="weld", description="weld: the base held at its starting pose until released."
@@ -62,10 +61,8 @@ class SupportSpec(BaseModel):
     )
 
 
-class MujocoHardwareSpec(BaseModel):
+class MujocoHardwareSpec(StrictSpec):
     """The ``hardware:`` section for ``type: mujoco``."""
-
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     type: Literal["mujoco"] = "mujoco"
     model: str = Field(description="MJCF file, relative to the robot file.")
@@ -76,7 +73,8 @@ class MujocoHardwareSpec(BaseModel):
         default=None, description="The base body; default: the first body with joints."
     )
     timestep: float | None = Field(
-        default=None, gt=0, description="Physics step (s); default: the model's."
+        default=None, ge=1e-5, le=0.1,
+        description="Physics step, s, [1e-5, 0.1]; default: the model's.",
     )
     keyframe: str | None = Field(default=None, description="Initial state from this keyframe.")
     support: SupportSpec | None = Field(

@@ -10,18 +10,15 @@ here, below the config package, because the robot file's model includes it.
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import Field, field_validator
 
 from bar.policy.errors import PolicyError
 from bar.policy.inputs import PolicyInputsSpec
 from bar.policy.runner_types import DEFAULT_RUNNER, check_runner_type
+from bar.spec import StrictSpec
 
 
-class _Spec(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-
-
-class PianoSpec(_Spec):
+class PianoSpec(StrictSpec):
     """Where the piano runner learns which keys are down."""
 
     key_state_topic: str = Field(
@@ -30,12 +27,16 @@ class PianoSpec(_Spec):
     )
     key_name_prefix: str = Field(default="key_", description="Key joint names: prefix + note.")
     press_threshold: float = Field(
-        default=0.5, description="A key whose position is at least this is pressed."
+        default=0.5, ge=-10, le=10,
+        description="A key whose position (the key joint's, [-10, 10]) is at least this is "
+        "pressed.",
     )
-    report_every_s: float = Field(default=5.0, gt=0, description="Log the scores this often.")
+    report_every_s: float = Field(
+        default=5.0, gt=0, le=3600, description="Log the scores this often, s, (0, 3600]."
+    )
 
 
-class PolicyRunnerSpec(_Spec):
+class PolicyRunnerSpec(StrictSpec):
     """``policy_runner:`` — the policy ``bar policy run`` steps in its own process."""
 
     type: str = Field(default=DEFAULT_RUNNER,

@@ -10,7 +10,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from bar.config import LoadedConfig
-from bar.control import ControllerManager, ControllerRegistry, ReturnType, Strictness
+from bar.control import (
+    ControllerKind,
+    ControllerManager,
+    ControllerRegistry,
+    ReturnType,
+    Strictness,
+)
 from bar.controllers import default_registry
 from bar.errors import BarError
 from bar.hardware import Hardware
@@ -20,7 +26,7 @@ from bar.modes.spec import Chart, load_chart
 from bar.runtime.clock import Clock, SimClock, WallClock
 from bar.safety import SafetyMonitor
 from bar.transport import Bus
-from bar.validation import chart_path
+from bar.validation import chart_path, controller_kinds
 
 
 class StackError(BarError):
@@ -83,17 +89,21 @@ def build_stack(
             raise StackError(f"controller {name} failed to configure; see the log above")
     if chart is None:
         chart = load_chart(chart_path(loaded))
-    types = {n: s.type for n, s in cm_spec.controllers.items()}
-    soft = soft_states(chart, types)
+    kinds = controller_kinds({n: s.type for n, s in cm_spec.controllers.items()},
+                             registry or default_registry())
+    soft = soft_states(chart, kinds)
     mode_manager = ModeManager(
         loaded.config.mode_manager, chart, manager, bus, clock.now, soft_states=sorted(soft)
     )
     safety = SafetyMonitor(loaded.config.safety, loaded.robot.joint_limits(), bus)
     error_controller = chart.controller_of(chart.spec.error_state)
     initial_controller = chart.controller_of(chart.spec.initial)
-    soft_controllers = tuple(
-        dict.fromkeys(c for c in (error_controller, initial_controller) if c is not None)
-    )
+    # validate guarantees both are soft; the kind is checked again so that the supervisor
+    # never falls back to a stiff controller whatever the chart says.
+    soft_controllers = tuple(dict.fromkeys(
+        c for c in (error_controller, initial_controller)
+        if c is not None and kinds.get(c, ControllerKind.STIFF).is_soft
+    ))
     return Stack(loaded, bus, clock, hardware, manager, safety, chart, mode_manager,
                  soft_controllers)
 

@@ -1,3 +1,4 @@
+
 """The robot file's ``transport:`` section: how the stack's topics reach other processes.
 
 Zenoh carries them. By default the stack listens on loopback only (``tcp/127.0.0.1:7448``)
@@ -14,7 +15,9 @@ from __future__ import annotations
 
 import re
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
+
+from bar.spec import StrictSpec
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7448"
 STACK_PUBLISHES = (
@@ -28,13 +31,14 @@ STACK_PUBLISHES = (
 STACK_SUBSCRIBES = ("/remote_policy_controller/command", "/joy")
 """Topics the stack takes from Zenoh by default."""
 _ENDPOINT = re.compile(r"^[a-z0-9]+/\S+$")
+_PORT = re.compile(r":(\d+)$")
+"""The port of an endpoint ``proto/host:port`` (Zenoh options after ``#`` removed)."""
 _TOPIC = re.compile(r"^/[A-Za-z0-9_]+(/[A-Za-z0-9_]+)*$")
 
 
-class TransportSpec(BaseModel):
+class TransportSpec(StrictSpec):
     """``transport:`` — the Zenoh bridge of the stack."""
 
-    model_config = ConfigDict(extra="forbid")
 
     listen: list[str] = Field(default_factory=lambda: [DEFAULT_ENDPOINT],
                               description="Zenoh endpoints the stack listens on.")
@@ -55,6 +59,9 @@ class TransportSpec(BaseModel):
         for e in endpoints:
             if not _ENDPOINT.match(e):
                 raise ValueError(f"{e!r} is not a Zenoh endpoint like {DEFAULT_ENDPOINT}")
+            port = _PORT.search(e.split("#", 1)[0])
+            if port and not 1 <= int(port[1]) <= 65535:
+                raise ValueError(f"{e!r}: port {port[1]} is not a TCP/UDP port (1 to 65535)")
         return endpoints
 
     @field_validator("publish", "subscribe")
