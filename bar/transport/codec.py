@@ -33,8 +33,11 @@ type id   message         fields
 100       TriggerResult   bool success, str message (a service reply)
 ========  ==============  ==========================================================
 
-Decoding checks the magic, version, type, every length against the bytes left, and that
-nothing trails; any mismatch raises :class:`CodecError`. Values are not range-checked
+Decoding checks the magic, version, type, every length against the bytes left (before
+anything is allocated: a count claiming 2^31 elements in a short payload is refused at
+once), and that nothing trails; any mismatch raises :class:`CodecError`, the only error
+:func:`decode` raises. :func:`message_type` reads the type byte alone, so a receiver can
+refuse a wrong type or an oversized payload without decoding it (:data:`MAX_PAYLOAD_BYTES`). Values are not range-checked
 here: the receiver does that (RemotePolicyController rejects a command with NaN). Joint
 name lists are cached both ways, since they repeat in every message.
 """
@@ -343,6 +346,41 @@ def encode_reply(success: bool, message: str) -> bytes:
     w = _Writer(REPLY_TYPE)
     _w_reply(Reply(success, message), w)
     return w.done()
+
+
+MAX_PAYLOAD_BYTES: dict[str, int] = {
+    "JointState": 1 << 16,
+    "Imu": 1024,
+    "Joy": 4096,
+    "MITCommand": 1 << 16,
+    "StandbyState": 1024,
+    "SafetyStatus": 1 << 16,
+    "ControlMode": 4096,
+}
+"""Largest payload a bridge accepts per message type, by default (bytes).
+
+Sized for a robot of a few hundred joints: a 23-joint JointState is about 1.1 kB, a pad's
+Joy (8 axes, 11 buttons) about 140 B. A Joy of 2 million buttons (8 MB) would take the
+receiving thread tens of milliseconds to decode, holding the interpreter lock the control
+loop needs; it is refused on its length alone."""
+_NAME_BY_ID = {tid: cls.__name__ for tid, cls, _, _ in _TYPES}
+MESSAGE_TYPES: dict[str, type] = {cls.__name__: cls for _, cls, _, _ in _TYPES}
+"""The message classes with a wire encoding, by name."""
+
+
+def message_type(data: bytes) -> str:
+    """The name of the message type in ``data``'s header, without decoding the rest.
+
+    Raises :class:`CodecError` when ``data`` is not a bar message of a known type.
+    """
+    if len(data) < 5 or data[:3] != MAGIC:
+        raise CodecError("not a bar message (bad magic)")
+    if data[3] != VERSION:
+        raise CodecError(f"wire format version {data[3]}; this bar reads {VERSION}")
+    name = _NAME_BY_ID.get(data[4])
+    if name is None:
+        raise CodecError(f"unknown message type {data[4]}")
+    return name
 
 
 def decode(data: bytes) -> Any:
