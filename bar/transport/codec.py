@@ -37,9 +37,10 @@ Decoding checks the magic, version, type, every length against the bytes left (b
 anything is allocated: a count claiming 2^31 elements in a short payload is refused at
 once), and that nothing trails; any mismatch raises :class:`CodecError`, the only error
 :func:`decode` raises. :func:`message_type` reads the type byte alone, so a receiver can
-refuse a wrong type or an oversized payload without decoding it (:data:`MAX_PAYLOAD_BYTES`). Values are not range-checked
-here: the receiver does that (RemotePolicyController rejects a command with NaN). Joint
-name lists are cached both ways, since they repeat in every message.
+refuse a wrong type or an oversized payload without decoding it
+(:data:`MAX_PAYLOAD_BYTES`). Values are not range-checked here: the receiver does that
+(RemotePolicyController rejects a command with NaN). Joint name lists are cached both
+ways, since they repeat in every message.
 """
 
 from __future__ import annotations

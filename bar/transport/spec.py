@@ -8,13 +8,24 @@ reach (``tcp/0.0.0.0:7448`` or the robot's address) and give that endpoint to th
 side (``bar policy run CONFIG --connect tcp/ROBOT:7448``), or list a router in
 ``connect``. Port 7448 rather than Zenoh's 7447 so a local Zenoh router (``zenohd``,
 rmw_zenoh's daemon) does not collide with it.
+
+Every key carries the robot's name (``<key_prefix>/<namespace>/...``, the namespace
+defaulting to ``robot.name``), so two stacks on one machine never read each other's
+topics or answer each other's triggers. What comes in is checked per topic (its message
+type, a size limit per type) and who may connect and put is set by ``auth`` and
+``access`` (:mod:`bar.transport.security`). docs/transport.md has the whole story.
 """
 
 from __future__ import annotations
 
 import re
+from typing import Annotated
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from bar.transport.codec import MAX_PAYLOAD_BYTES, MESSAGE_TYPES
+from bar.transport.security import AccessRule, AuthSpec
+from bar.transport.topics import topic_types
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7448"
 STACK_PUBLISHES = (
@@ -29,6 +40,12 @@ STACK_SUBSCRIBES = ("/remote_policy_controller/command", "/joy")
 """Topics the stack takes from Zenoh by default."""
 _ENDPOINT = re.compile(r"^[a-z0-9]+/\S+$")
 _TOPIC = re.compile(r"^/[A-Za-z0-9_]+(/[A-Za-z0-9_]+)*$")
+_NAMESPACE_CHARS = re.compile(r"[^A-Za-z0-9_-]")
+
+
+def namespace_of(robot_name: str) -> str:
+    """A robot's name as one Zenoh key chunk (characters Zenoh reserves become ``_``)."""
+    return _NAMESPACE_CHARS.sub("_", robot_name) or "_"
 
 
 class TransportSpec(BaseModel):
@@ -48,6 +65,20 @@ class TransportSpec(BaseModel):
                                  description="Zenoh topics published on the bus.")
     services: bool = Field(default=True,
                            description="Offer the trigger services (/bar/mode/*) as queryables.")
+    namespace: str | None = Field(default=None, pattern=r"^[A-Za-z0-9_-]*$",
+                                  description="Key chunk after key_prefix; default the "
+                                              "robot's name; empty for none.")
+    types: dict[str, str] = Field(default_factory=dict,
+                                  description="Message type of subscribed topics bar does "
+                                              "not know (topic: JointState, ...).")
+    max_payload_bytes: dict[str, Annotated[int, Field(gt=0)]] = Field(default_factory=dict,
+                                              description="Per message type: larger payloads "
+                                                          "are dropped before decoding.")
+    auth: AuthSpec | None = Field(default=None,
+                                  description="User/password and/or mutual TLS.")
+    access: list[AccessRule] = Field(default_factory=list,
+                                     description="Who may put which topics and call which "
+                                                 "services; empty: anyone who connects.")
 
     @field_validator("listen", "connect")
     @classmethod
@@ -72,6 +103,40 @@ class TransportSpec(BaseModel):
             raise ValueError(f"{both} are both published and subscribed: a topic crosses the "
                              "bridge in one direction only")
         return self
+
+    @model_validator(mode="after")
+    def _inbound_checks(self) -> TransportSpec:
+        topic_types(self.subscribe, self.types)  # ValueError naming a topic of unknown type
+        for name in self.max_payload_bytes:
+            if name not in MESSAGE_TYPES:
+                raise ValueError(f"max_payload_bytes: {name!r} is not a message type; known: "
+                                 f"{', '.join(MESSAGE_TYPES)}")
+        tls = [e for e in self.listen + self.connect if e.startswith("tls/")]
+        has_tls = self.auth is not None and self.auth.tls is not None
+        if has_tls and len(tls) != len(self.listen + self.connect):
+            raise ValueError("auth.tls is set: every listen and connect endpoint must be tls/...")
+        if tls and not has_tls:
+            raise ValueError(f"{tls[0]} is a TLS endpoint: auth.tls names the certificates")
+        for rule in self.access:
+            if rule.user is not None and (self.auth is None or self.auth.users_file is None):
+                raise ValueError(f"access names user {rule.user!r}: auth.users_file must "
+                                 "list who may connect")
+            if rule.cert_common_name is not None and not has_tls:
+                raise ValueError(f"access names cert_common_name {rule.cert_common_name!r}: "
+                                 "that needs auth.tls")
+            for topic in rule.put:
+                if topic not in self.subscribe:
+                    raise ValueError(f"access lets {rule.user or rule.cert_common_name} put "
+                                     f"{topic}, which the stack does not subscribe to")
+        return self
+
+    def payload_limits(self) -> dict[str, int]:
+        """Largest accepted payload per message type: the defaults, then this file's."""
+        return MAX_PAYLOAD_BYTES | self.max_payload_bytes
+
+    def key_space(self) -> str:
+        """The prefix of every key: ``<key_prefix>/<namespace>`` (or ``key_prefix`` alone)."""
+        return f"{self.key_prefix}/{self.namespace}" if self.namespace else self.key_prefix
 
     def peer_endpoints(self) -> list[str]:
         """Where another process on this machine reaches the stack (its listen endpoints)."""

@@ -6,10 +6,15 @@ One :class:`ZenohBridge` per process, around that process's :class:`~bar.transpo
   (:mod:`bar.transport.codec`) and puts it on Zenoh key ``<prefix><topic>`` — in the
   publisher's thread (the control thread, for the stack), with congestion control DROP and
   express delivery, so a slow network never blocks the loop;
-* **subscribe** topics: a Zenoh subscriber decodes each sample *in Zenoh's thread* and
-  publishes it on the bus from there. Bus callbacks must be thread-safe for these topics
-  (RemotePolicyController's is: it stamps the arrival and writes a RealtimeBuffer);
-  a payload that does not decode is counted in ``decode_errors`` and dropped;
+* **subscribe** topics: a Zenoh subscriber checks and decodes each sample *in Zenoh's
+  thread* and publishes the finished message on the bus from there, so no decoding ever
+  runs in the control thread's time. Bus callbacks must be thread-safe for these topics
+  (RemotePolicyController's is: it stamps the arrival and writes a RealtimeBuffer; the
+  mode manager's /joy subscription is a queue it polls). Each topic takes one message
+  type (:mod:`bar.transport.topics`); before decoding, a payload larger than its type's
+  limit is dropped on its length alone, then one whose type byte is another type, then one
+  that does not decode. Each is counted in :attr:`ZenohBridge.rejected` (topic → reason:
+  ``too_large``, ``wrong_type``, ``malformed``) and never delivered;
 * **services**: each advertised bus service becomes a queryable at
   ``<prefix>/srv<name>``. A query is handed to one worker thread, which calls the service
   (trigger services queue the intent for the control thread and wait for its answer)
@@ -19,7 +24,11 @@ One :class:`ZenohBridge` per process, around that process's :class:`~bar.transpo
   killed process's token disappears as soon as its connection drops.
 
 A topic crosses in one direction only, so nothing echoes. Every session is opened with
-multicast scouting and gossip off: it talks only to the endpoints it is given.
+multicast scouting and gossip off: it talks only to the endpoints it is given, and with
+``auth``/``access`` (:mod:`bar.transport.security`) only to peers that prove who they are,
+letting in only the puts they may make. The stack's bridge adds a ``transport`` status to
+``/diagnostics`` each time the loop publishes its own, and :func:`bridge_counters` gives
+the counters of the open bridges of a bus for a run's summary.
 """
 
 from __future__ import annotations
@@ -28,21 +37,37 @@ import atexit
 import json
 import logging
 import queue
+import re
 import threading
 import weakref
 from collections import Counter
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
 from bar.errors import BarError
 from bar.transport.bus import Bus, Subscription
-from bar.transport.codec import CodecError, Reply, decode, encode, encode_reply
+from bar.transport.codec import (
+    MAX_PAYLOAD_BYTES,
+    CodecError,
+    Reply,
+    decode,
+    encode,
+    encode_reply,
+    message_type,
+)
 from bar.transport.qos import reliable
+from bar.transport.security import AccessRule, AuthSpec, access_control, apply_auth
 from bar.transport.spec import TransportSpec
+from bar.transport.topics import topic_types
 
 log = logging.getLogger(__name__)
 _open_bridges: weakref.WeakSet[ZenohBridge] = weakref.WeakSet()
 SERVICE_TIMEOUT_S = 5.0
+REJECT_REASONS = ("too_large", "wrong_type", "malformed")
+"""Why an inbound sample was dropped, in the order they are checked."""
+DIAGNOSTICS_TOPIC = "/diagnostics"
+TRANSPORT_STATUS = "transport"
+_IN_USE = re.compile(r"bound to (\S+?):? *\[.*Address already in use")
 
 
 class TransportError(BarError):
@@ -50,8 +75,9 @@ class TransportError(BarError):
 
 
 def zenoh_config(listen: Sequence[str] = (), connect: Sequence[str] = (),
-                 mode: str = "peer") -> Any:
-    """A Zenoh config that talks only to the given endpoints."""
+                 mode: str = "peer", auth: AuthSpec | None = None,
+                 acl: dict[str, Any] | None = None) -> Any:
+    """A Zenoh config that talks only to the given endpoints (ValueError: a missing file)."""
     import zenoh
 
     config = zenoh.Config()
@@ -60,6 +86,9 @@ def zenoh_config(listen: Sequence[str] = (), connect: Sequence[str] = (),
     config.insert_json5("connect/endpoints", json.dumps(list(connect)))
     config.insert_json5("scouting/multicast/enabled", "false")
     config.insert_json5("scouting/gossip/enabled", "false")
+    apply_auth(config, auth)
+    if acl is not None:
+        config.insert_json5("access_control", json.dumps(acl))
     return config
 
 
@@ -90,23 +119,42 @@ class ZenohBridge:
         mode: str = "peer",
         key_prefix: str = "bar",
         publish: Iterable[str] = (),
-        subscribe: Iterable[str] = (),
+        subscribe: Iterable[str] | Mapping[str, str | type] = (),
         services: Iterable[str] = (),
+        types: Mapping[str, str] | None = None,
+        limits: Mapping[str, int] | None = None,
+        auth: AuthSpec | None = None,
+        access: Sequence[AccessRule] = (),
+        diagnostics: bool = False,
     ) -> None:
+        """``subscribe`` is a list of topics (types known or in ``types``) or topic → type.
+
+        ``limits`` overrides :data:`~bar.transport.codec.MAX_PAYLOAD_BYTES` per type name;
+        ``diagnostics`` adds this bridge's counters to the bus's ``/diagnostics``.
+        """
         self.bus = bus
         self.listen = list(listen)
         self.connect = list(connect)
         self.mode = mode
         self.prefix = key_prefix
         self.publish_topics = list(publish)
-        self.subscribe_topics = list(subscribe)
-        both = set(self.publish_topics) & set(self.subscribe_topics)
+        both = set(self.publish_topics) & set(subscribe)
         if both:
             raise ValueError(f"{sorted(both)} both published and subscribed")
+        try:
+            self.topic_types = topic_types(subscribe, types)
+        except ValueError as exc:
+            raise TransportError(str(exc)) from None
+        self.subscribe_topics = list(self.topic_types)
         self.service_names = list(services)
+        self.limits = MAX_PAYLOAD_BYTES | dict(limits or {})
+        self.auth = auth
+        self.access = list(access)
+        self.diagnostics = diagnostics
         self.sent: Counter[str] = Counter()
         self.received: Counter[str] = Counter()
-        self.decode_errors: Counter[str] = Counter()
+        self.rejected: dict[str, Counter[str]] = {t: Counter() for t in self.subscribe_topics}
+        """Inbound samples dropped: topic → reason (:data:`REJECT_REASONS`) → count."""
         self.send_errors: Counter[str] = Counter()
         self.session: Any = None
         self._subs: list[Subscription[Any]] = []
@@ -121,19 +169,43 @@ class ZenohBridge:
     def for_stack(cls, bus: Bus, spec: TransportSpec) -> ZenohBridge:
         """The stack's side: listen, publish state, take commands, serve triggers."""
         services = bus.services() if spec.services else []
-        return cls(bus, listen=spec.listen, connect=spec.connect, key_prefix=spec.key_prefix,
-                   publish=spec.publish, subscribe=spec.subscribe, services=services)
+        return cls(bus, listen=spec.listen, connect=spec.connect, key_prefix=spec.key_space(),
+                   publish=spec.publish, subscribe=spec.subscribe, services=services,
+                   types=spec.types, limits=spec.payload_limits(), auth=spec.auth,
+                   access=spec.access, diagnostics=True)
+
+    @property
+    def decode_errors(self) -> Counter[str]:
+        """Per topic, samples dropped because they did not decode (``malformed``)."""
+        return Counter({t: c["malformed"] for t, c in self.rejected.items() if c["malformed"]})
+
+    def counters(self) -> dict[str, Any]:
+        """Sent, received and rejected counts, JSON-ready (for a run's summary)."""
+        return {
+            "key_space": self.prefix,
+            "sent": dict(self.sent),
+            "received": dict(self.received),
+            "rejected": {t: dict(c) for t, c in self.rejected.items() if c},
+            "send_errors": dict(self.send_errors),
+        }
 
     # ---------------------------------------------------------------- lifecycle
     def open(self) -> ZenohBridge:
         """Open the Zenoh session and declare everything; raise :class:`TransportError`."""
         import zenoh
 
+        acl = None
+        if self.access:
+            acl = access_control(self.access, lambda t: topic_key(self.prefix, t),
+                                 lambda s: service_key(self.prefix, s))
         try:
-            self.session = zenoh.open(zenoh_config(self.listen, self.connect, self.mode))
+            config = zenoh_config(self.listen, self.connect, self.mode, self.auth, acl)
+        except ValueError as exc:
+            raise TransportError(f"transport: {exc}") from None
+        try:
+            self.session = zenoh.open(config)
         except zenoh.ZError as exc:
-            where = ", ".join(self.listen + self.connect) or "(no endpoint)"
-            raise TransportError(f"Zenoh could not open on {where}: {_short(exc)}") from None
+            raise TransportError(self._open_error(_short(exc))) from None
         _open_bridges.add(self)
         session = self.session
         for topic in self.subscribe_topics:
@@ -154,7 +226,18 @@ class ZenohBridge:
             for name in self.service_names:
                 self._zenoh_objects.append(session.declare_queryable(
                     service_key(self.prefix, name), self._on_query(name)))
+        if self.diagnostics:
+            self._subs.append(self.bus.subscribe(DIAGNOSTICS_TOPIC, self._on_diagnostics,
+                                                 reliable()))
         return self
+
+    def _open_error(self, text: str) -> str:
+        used = _IN_USE.search(text)
+        if used:
+            return (f"{used.group(1)} is already in use (another bar stack or a Zenoh router "
+                    "listens there): give this robot's transport.listen another port")
+        where = ", ".join(self.listen + self.connect) or "(no endpoint)"
+        return f"Zenoh could not open on {where}: {text}"
 
     def close(self) -> None:
         """Undeclare everything and close the session (idempotent)."""
@@ -199,21 +282,46 @@ class ZenohBridge:
 
     def _inbound(self, topic: str, publish: Callable[[Any], None]) -> Callable[[Any], None]:
         received = self.received
-        errors = self.decode_errors
+        rejected = self.rejected[topic]
+        expected = self.topic_types[topic]
+        limit = self.limits[expected]
+
+        def reject(reason: str, detail: str) -> None:
+            rejected[reason] += 1
+            n = rejected[reason]
+            if n == 1 or n % 1000 == 0:  # a flood must not become a flood of log lines
+                log.warning("dropped %d %s message(s) on %s: %s", n, reason, topic, detail)
 
         def deliver(sample: Any) -> None:
+            # Runs in Zenoh's thread. Cheapest checks first: the length needs no copy.
+            payload = sample.payload
+            size = len(payload)
+            if size > limit:
+                reject("too_large", f"{size} bytes, {expected} limit {limit}")
+                return
+            data = payload.to_bytes()
             try:
-                message = decode(sample.payload.to_bytes())
+                kind = message_type(data)
+                if kind != expected:
+                    reject("wrong_type", f"a {kind}, expected {expected}")
+                    return
+                message = decode(data)
             except CodecError as exc:
-                errors[topic] += 1
-                if errors[topic] == 1 or errors[topic] % 1000 == 0:
-                    log.warning("dropped %d undecodable message(s) on %s: %s", errors[topic],
-                                topic, exc)
+                reject("malformed", str(exc))
                 return
             received[topic] += 1
             publish(message)
 
         return deliver
+
+    def _on_diagnostics(self, array: Any) -> None:
+        """The loop published its /diagnostics: publish the transport's alongside."""
+        from bar.runtime.diagnostics import DiagnosticArray, transport_status
+
+        if any(s.name == TRANSPORT_STATUS for s in array.status):
+            return  # ours (publishing below calls back here)
+        self.bus.publisher(DIAGNOSTICS_TOPIC).publish(
+            DiagnosticArray(array.header, [transport_status(TRANSPORT_STATUS, self.counters())]))
 
     # ---------------------------------------------------------------- services
     def _on_query(self, name: str) -> Callable[[Any], None]:
@@ -295,6 +403,11 @@ class ZenohBridge:
         with self._alive_changed:
             return self._alive_changed.wait_for(
                 lambda: bool(self._alive.get(key)) == alive, timeout=timeout)
+
+
+def bridge_counters(bus: Bus) -> dict[str, Any]:
+    """The :meth:`ZenohBridge.counters` of every open bridge on ``bus`` (by key space)."""
+    return {b.prefix: b.counters() for b in list(_open_bridges) if b.bus is bus}
 
 
 def _short(exc: Exception) -> str:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import struct
 import tracemalloc
 
@@ -33,10 +34,8 @@ TYPE_IDS = [1, 2, 3, 4, 5, 6, 7, 100]
 
 
 def _decode_or_codec_error(data: bytes) -> None:
-    try:
+    with contextlib.suppress(CodecError):  # the one error decode may raise
         decode(data)
-    except CodecError:
-        pass  # the one error decode may raise; anything else fails the test
 
 
 @FUZZ

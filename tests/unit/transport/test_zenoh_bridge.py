@@ -126,9 +126,16 @@ def test_liveliness_drops_when_the_peer_closes(
 def test_a_busy_endpoint_is_a_clear_error() -> None:
     endpoint = free_endpoint()
     with ZenohBridge(Bus(), listen=[endpoint]), pytest.raises(
-        TransportError, match=f"Zenoh could not open on {endpoint}"
+        TransportError, match=f"{endpoint} is already in use .another bar stack or a Zenoh "
+                              "router listens there.: give this robot's transport.listen "
+                              "another port"
     ):
         ZenohBridge(Bus(), listen=[endpoint]).open()
+
+
+def test_an_endpoint_that_cannot_be_opened_names_itself() -> None:
+    with pytest.raises(TransportError, match="Zenoh could not open on tcp/256.1.1.1:1"):
+        ZenohBridge(Bus(), listen=["tcp/256.1.1.1:1"]).open()
 
 
 def test_a_topic_cannot_cross_both_ways() -> None:
