@@ -12,15 +12,26 @@ It runs in the control thread, called by the loop every tick:
 
 Trigger services (``/bar/mode/<intent>``) are :meth:`ModeManager.trigger`; called from
 another thread, the request waits for the control thread to handle it at its next tick.
+
+Inputs from other processes cannot raise into the loop: a /joy sample that is not a
+:class:`~bar.msgs.Joy`, has more than :data:`MAX_JOY_BUTTONS` buttons or axes, a button
+other than 0/1 or an axis that is not a finite number is dropped whole (acting on part of
+a broken sample would be guessing) and counted in :attr:`ModeManager.rejected_inputs`; it
+does not count as the pad being alive. A standby state that is not a StandbyState is
+dropped the same way.
 """
 
 from __future__ import annotations
 
 import logging
+import math
 import threading
+from collections import Counter
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future
 from dataclasses import dataclass
+
+import numpy as np
 
 from bar.config.mode_manager import ModeManagerParams
 from bar.control import ControllerManager, FallbackEvent, Strictness, SwitchResult
@@ -37,6 +48,29 @@ CONTROL_MODE_TOPIC = "/control_mode"
 TRIGGER_PREFIX = "/bar/mode/"
 TRIGGER_TIMEOUT_S = 2.0
 INTENTS = tuple(i.value for i in Intent)
+MAX_JOY_BUTTONS = 64
+"""More buttons or axes than this in one /joy sample: not a gamepad, dropped."""
+_ARRAYS = (list, tuple, np.ndarray)
+_INTS = (int, np.integer)
+_REALS = (int, float, np.integer, np.floating)
+
+
+def joy_problem(msg: object) -> str:
+    """Why ``msg`` is not a usable gamepad sample ("" if it is). Bounded work."""
+    if not isinstance(msg, Joy):
+        return f"a {type(msg).__name__}, not a Joy"
+    buttons, axes = msg.buttons, msg.axes
+    if not isinstance(buttons, _ARRAYS) or not isinstance(axes, _ARRAYS):
+        return "buttons or axes are not arrays"
+    if len(buttons) > MAX_JOY_BUTTONS or len(axes) > MAX_JOY_BUTTONS:
+        return f"{len(buttons)} buttons, {len(axes)} axes (at most {MAX_JOY_BUTTONS})"
+    for b in buttons:
+        if not isinstance(b, _INTS) or (b != 0 and b != 1):
+            return f"button value {b!r} is not 0 or 1"
+    for a in axes:
+        if not isinstance(a, _REALS) or not math.isfinite(a):
+            return f"axis value {a!r} is not a finite number"
+    return ""
 
 
 @dataclass(frozen=True, slots=True)
@@ -96,6 +130,8 @@ class ModeManager:
         )
         self._mode_pub = bus.publisher(CONTROL_MODE_TOPIC, reliable(1))
         self._warned_short_joy = False
+        self.rejected_inputs: Counter[str] = Counter()
+        """Per topic, input messages dropped as malformed (see the module docstring)."""
         self._last_joy: float | None = None
         self.joy_lost = False
         """Whether a pad that was publishing has gone quiet for ``joy.lost_timeout_s``."""
@@ -119,7 +155,16 @@ class ModeManager:
             future.set_result(TriggerResult(False, f"{intent} refused: mode manager stopped"))
 
     # ----------------------------------------------------------------- inputs
-    def _on_standby_state(self, msg: StandbyState) -> None:
+    def _reject(self, topic: str, why: str) -> None:
+        self.rejected_inputs[topic] += 1
+        n = self.rejected_inputs[topic]
+        if n == 1 or n % 1000 == 0:
+            log.warning("dropped %d malformed message(s) on %s: %s", n, topic, why)
+
+    def _on_standby_state(self, msg: object) -> None:
+        if not isinstance(msg, StandbyState) or not isinstance(msg.is_finished, bool | _INTS):
+            self._reject(self.params.standby_state_topic, f"a {type(msg).__name__}")
+            return
         self._standby_finished = bool(msg.is_finished)
 
     @property
@@ -194,6 +239,10 @@ class ModeManager:
                 self._intent("damp", "gamepad lost")
 
     def _on_joy(self, msg: Joy, time: float) -> None:
+        why = joy_problem(msg)
+        if why:
+            self._reject(JOY_TOPIC, why)
+            return
         self._last_joy = time
         if self.joy_lost:
             log.warning("gamepad back")
