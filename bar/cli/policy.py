@@ -263,8 +263,10 @@ def run_run(args: argparse.Namespace) -> int:
     endpoints = args.connect or transport.peer_endpoints()
     bus = Bus()
     runner = make_runner(loaded, bus, args.policy)
-    bridge = ZenohBridge(bus, connect=endpoints, key_prefix=transport.key_prefix,
-                         subscribe=runner.topics_in(), publish=runner.topics_out())
+    bridge = ZenohBridge(bus, connect=endpoints, key_prefix=transport.key_space(),
+                         subscribe=runner.topics_in(), publish=runner.topics_out(),
+                         types=transport.types, limits=transport.payload_limits(),
+                         auth=transport.auth)
     stop = threading.Event()
 
     def on_signal(signum: int, _frame: Any) -> None:

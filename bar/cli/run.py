@@ -120,6 +120,11 @@ def _open_bridge(stack: Stack) -> Any:
     try:
         bridge.open()
     except TransportError as exc:
+        if "already in use" in str(exc) or str(exc).startswith("transport:"):
+            # Another stack holds the port (or credentials are missing): running on without
+            # the bridge would leave bar mode driving that other robot.
+            text = str(exc) if str(exc).startswith("transport:") else f"transport: {exc}"
+            raise BarError(f"{text} (or run with --no-transport)") from None
         _say(f"transport: not opened ({exc}); bar mode and remote runners cannot reach this run")
         return None
     _say(f"transport: Zenoh on {', '.join(spec.listen) or 'default'} (bar mode INTENT reaches "

@@ -25,7 +25,7 @@ from bar.controllers.params import DEFER_CHECKS
 from bar.hardware import HardwareSpec, MockHardwareSpec
 from bar.policy.runner_spec import PolicyRunnerSpec
 from bar.safety.spec import SafetySpec
-from bar.transport.spec import TransportSpec
+from bar.transport.spec import TransportSpec, namespace_of
 
 
 class Spec(BaseModel):
@@ -136,3 +136,12 @@ class RobotConfig(Spec):
     safety: SafetySpec = Field(default_factory=SafetySpec)
     transport: TransportSpec = Field(default_factory=TransportSpec)
     policy_runner: PolicyRunnerSpec | None = None
+
+    @model_validator(mode="after")
+    def _transport_namespace(self) -> RobotConfig:
+        # Keys carry the robot's name unless the file names another namespace, so two
+        # stacks on one machine never cross (docs/transport.md).
+        if self.transport.namespace is None:
+            self.transport = self.transport.model_copy(
+                update={"namespace": namespace_of(self.robot.name)})
+        return self

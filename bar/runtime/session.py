@@ -21,6 +21,7 @@ from bar.controllers import StandbyController
 from bar.runtime.loop import ControlLoop
 from bar.runtime.pacer import Pacer
 from bar.runtime.script import ScriptEvent, ScriptRunner
+from bar.transport.zenoh_bridge import bridge_counters
 
 DEFAULT_SCRIPT = "1.0:damp,2.0:load,6.5:start_locomotion,8.5:damp,9.5:quit"
 """The operator's usual session: zero torque, DAMP, LOAD, standby (4 s), START, DAMP, QUIT."""
@@ -142,6 +143,10 @@ def run_session(
     wall = time.perf_counter() - wall0
     sim_time = stack.clock.now()
     mm = stack.mode_manager
+    extra: dict[str, Any] = {"pacing": pacer.stats().values()} if pacer is not None else {}
+    transport = bridge_counters(stack.bus)  # what the stack's Zenoh bridges let in or refused
+    if transport:
+        extra["transport"] = transport
     return SessionSummary(
         transitions=[
             {"t": round(r.t, 6), "from": r.source, "to": r.target, "event": r.event,
@@ -162,6 +167,6 @@ def run_session(
                     "activated": list(f.activated)} for f in loop.fallbacks],
         interrupted=interrupted,
         error=error,
-        extra={"pacing": pacer.stats().values()} if pacer is not None else {},
+        extra=extra,
         mode_manager_failure=loop.mode_manager_failure,
     )
