@@ -53,6 +53,7 @@ MAX_JOY_BUTTONS = 64
 _ARRAYS = (list, tuple, np.ndarray)
 _INTS = (int, np.integer)
 _REALS = (int, float, np.integer, np.floating)
+_FLAGS = (bool, np.bool_, int, np.integer)
 
 
 def joy_problem(msg: object) -> str:
@@ -162,7 +163,7 @@ class ModeManager:
             log.warning("dropped %d malformed message(s) on %s: %s", n, topic, why)
 
     def _on_standby_state(self, msg: object) -> None:
-        if not isinstance(msg, StandbyState) or not isinstance(msg.is_finished, bool | _INTS):
+        if not isinstance(msg, StandbyState) or not isinstance(msg.is_finished, _FLAGS):
             self._reject(self.params.standby_state_topic, f"a {type(msg).__name__}")
             return
         self._standby_finished = bool(msg.is_finished)

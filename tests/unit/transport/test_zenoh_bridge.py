@@ -134,7 +134,7 @@ def test_a_busy_endpoint_is_a_clear_error() -> None:
 
 
 def test_an_endpoint_that_cannot_be_opened_names_itself() -> None:
-    with pytest.raises(TransportError, match="Zenoh could not open on tcp/256.1.1.1:1"):
+    with pytest.raises(TransportError, match=r"Zenoh could not open on tcp/256\.1\.1\.1:1"):
         ZenohBridge(Bus(), listen=["tcp/256.1.1.1:1"]).open()
 
 
