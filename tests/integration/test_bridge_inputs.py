@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import zenoh
 
 from bar.hardware import MockHardware, MockHardwareSpec
 from bar.modes.mode_manager import MAX_JOY_BUTTONS, joy_problem
@@ -62,7 +63,9 @@ class Live:
         return topic_key(self.bridge.prefix, "/joy")
 
     def put(self, payload: bytes) -> None:
-        self.peer.session.put(self.joy_key, payload)
+        # BLOCK: Zenoh's default for a put drops it when the link is busy; these must arrive.
+        self.peer.session.put(self.joy_key, payload,
+                              congestion_control=zenoh.CongestionControl.BLOCK)
 
     def ticks(self, n: int) -> None:
         for _ in range(n):

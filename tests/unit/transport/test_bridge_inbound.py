@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
+import zenoh
 
 from bar.msgs import Header, JointState, Joy, MITCommand
 from bar.runtime.diagnostics import DiagnosticArray, DiagnosticStatus, Level
@@ -47,7 +48,8 @@ class Pair:
     peer: ZenohBridge
 
     def put(self, key: str, payload: bytes) -> None:
-        self.peer.session.put(key, payload)
+        # BLOCK: Zenoh's default for a put drops it when the link is busy; these must arrive.
+        self.peer.session.put(key, payload, congestion_control=zenoh.CongestionControl.BLOCK)
 
 
 @pytest.fixture
