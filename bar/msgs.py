@@ -8,7 +8,7 @@ from outside the process checks it (see ``RemotePolicyController``).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from enum import StrEnum
+from enum import IntEnum, StrEnum
 
 import numpy as np
 from numpy.typing import NDArray
@@ -136,3 +136,29 @@ class ControlMode:
     time_in_state: float = 0.0
     last_refused_intent: str = ""
     last_refusal_reason: str = ""
+
+
+class Level(IntEnum):
+    """diagnostic_msgs/DiagnosticStatus levels."""
+
+    OK = 0
+    WARN = 1
+    ERROR = 2
+
+
+@dataclass(slots=True)
+class DiagnosticStatus:
+    """One component's state: level, a one-line message, named values."""
+
+    name: str
+    level: Level = Level.OK
+    message: str = ""
+    values: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(slots=True)
+class DiagnosticArray:
+    """Every component's status at one time."""
+
+    header: Header = field(default_factory=Header)
+    status: list[DiagnosticStatus] = field(default_factory=list)

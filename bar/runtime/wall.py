@@ -3,7 +3,7 @@
 :class:`WallClockRun` ticks a started :class:`~bar.runtime.loop.ControlLoop` until the
 operator quits, ``duration`` seconds of control time have passed, or Ctrl-C; after every
 tick it calls ``after_tick`` (``bar run`` prints transitions there, outside the tick) and
-once a second publishes :class:`~bar.runtime.diagnostics.DiagnosticArray` on
+once a second publishes :class:`~bar.msgs.DiagnosticArray` on
 ``/diagnostics``. Garbage collection is paused for the whole run (:func:`gc_paused`).
 Stopping the hardware is the caller's job, in a ``finally``.
 """
@@ -13,16 +13,11 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from bar.msgs import Header
-from bar.runtime.diagnostics import (
-    DIAGNOSTICS_TOPIC,
-    DiagnosticArray,
-    DiagnosticStatus,
-    Level,
-)
+from bar.msgs import DiagnosticArray, DiagnosticStatus, Header, Level
 from bar.runtime.loop import ControlLoop
 from bar.runtime.pacer import Pacer, PacerStats, gc_paused
 from bar.transport import reliable
+from bar.transport.diagnostics import DIAGNOSTICS_TOPIC
 
 
 @dataclass(frozen=True, slots=True)

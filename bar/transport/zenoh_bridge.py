@@ -45,6 +45,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
 from bar.errors import BarError
+from bar.msgs import DiagnosticArray
 from bar.transport.bus import Bus, Subscription
 from bar.transport.codec import (
     MAX_PAYLOAD_BYTES,
@@ -55,6 +56,7 @@ from bar.transport.codec import (
     encode_reply,
     message_type,
 )
+from bar.transport.diagnostics import DIAGNOSTICS_TOPIC, transport_status
 from bar.transport.qos import reliable
 from bar.transport.security import AccessRule, AuthSpec, access_control, apply_auth
 from bar.transport.spec import TransportSpec
@@ -65,7 +67,6 @@ _open_bridges: weakref.WeakSet[ZenohBridge] = weakref.WeakSet()
 SERVICE_TIMEOUT_S = 5.0
 REJECT_REASONS = ("too_large", "wrong_type", "malformed")
 """Why an inbound sample was dropped, in the order they are checked."""
-DIAGNOSTICS_TOPIC = "/diagnostics"
 TRANSPORT_STATUS = "transport"
 _IN_USE = re.compile(r"bound to (\S+?):? *\[.*Address already in use")
 
@@ -316,8 +317,6 @@ class ZenohBridge:
 
     def _on_diagnostics(self, array: Any) -> None:
         """The loop published its /diagnostics: publish the transport's alongside."""
-        from bar.runtime.diagnostics import DiagnosticArray, transport_status
-
         if any(s.name == TRANSPORT_STATUS for s in array.status):
             return  # ours (publishing below calls back here)
         self.bus.publisher(DIAGNOSTICS_TOPIC).publish(

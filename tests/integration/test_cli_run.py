@@ -14,10 +14,11 @@ import pytest
 
 from bar.cli.main import main
 from bar.hardware.mit import MitCanHardware
+from bar.msgs import DiagnosticArray
 from bar.runtime import ControlLoop, WallClock, build_stack
-from bar.runtime.diagnostics import DIAGNOSTICS_TOPIC, DiagnosticArray
 from bar.runtime.pacer import Pacer
 from bar.runtime.wall import WallClockRun
+from bar.transport.diagnostics import DIAGNOSTICS_TOPIC
 from bar.validation import validate_path
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -16,8 +16,7 @@ import numpy as np
 import pytest
 import zenoh
 
-from bar.msgs import Header, JointState, Joy, MITCommand
-from bar.runtime.diagnostics import DiagnosticArray, DiagnosticStatus, Level
+from bar.msgs import DiagnosticArray, DiagnosticStatus, Header, JointState, Joy, Level, MITCommand
 from bar.transport import Bus
 from bar.transport.codec import encode
 from bar.transport.spec import TransportSpec

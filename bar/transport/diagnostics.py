@@ -1,48 +1,19 @@
-"""``/diagnostics``: how the loop and the hardware are doing, like ROS diagnostic_msgs.
+"""``/diagnostics`` from the transport: a bridge's counters as one diagnostic status.
 
-``bar run`` publishes a :class:`DiagnosticArray` once a second: a ``loop`` status (rate,
-jitter, overruns; WARN when overruns grew since the last one) and a ``hardware`` status
-(the backend's counters; ERROR while a motor is faulted). The stack's Zenoh bridge adds
-its own array alongside each (same stamp), with one ``transport`` status (:func:`transport_status`):
+``bar run`` publishes a :class:`~bar.msgs.DiagnosticArray` once a second (a ``loop`` and a
+``hardware`` status, :mod:`bar.runtime.wall`). The stack's Zenoh bridge adds its own array
+alongside each (same stamp), with one ``transport`` status (:func:`transport_status`):
 what was sent and received per topic, and what was rejected per topic and reason (WARN once
 anything was).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from enum import IntEnum
 from typing import Any
 
-from bar.msgs import Header
+from bar.msgs import DiagnosticStatus, Level
 
 DIAGNOSTICS_TOPIC = "/diagnostics"
-
-
-class Level(IntEnum):
-    """diagnostic_msgs/DiagnosticStatus levels."""
-
-    OK = 0
-    WARN = 1
-    ERROR = 2
-
-
-@dataclass(slots=True)
-class DiagnosticStatus:
-    """One component's state: level, a one-line message, named values."""
-
-    name: str
-    level: Level = Level.OK
-    message: str = ""
-    values: dict[str, float] = field(default_factory=dict)
-
-
-@dataclass(slots=True)
-class DiagnosticArray:
-    """Every component's status at one time."""
-
-    header: Header = field(default_factory=Header)
-    status: list[DiagnosticStatus] = field(default_factory=list)
 
 
 def transport_status(name: str, counters: dict[str, Any]) -> DiagnosticStatus:
