@@ -19,6 +19,9 @@ from pathlib import Path
 from typing import Any
 
 from bar.cli.args import positive_seconds
+from bar.cli.console import Console, log_to
+from bar.cli.outputs import check_output
+from bar.cli.stops import STOPS, exit_code, signal_name
 from bar.cli.validate import DEFAULT_CONFIG
 from bar.errors import BarError, ConfigError
 from bar.hardware import MujocoHardware
@@ -26,7 +29,7 @@ from bar.record import McapRecorder, plot_recording
 from bar.runtime import ControlLoop, build_stack
 from bar.runtime.remote_runner import MODES as RUNNER_MODES
 from bar.runtime.remote_runner import RemoteRunner, start_remote_runner
-from bar.runtime.script import parse_script
+from bar.runtime.script import ScriptEvent, parse_script
 from bar.runtime.session import DEFAULT_SCRIPT, SessionSummary, run_session
 from bar.validation import validate_path
 
@@ -62,7 +65,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.set_defaults(run=run)
 
 
-def _progress(enabled: bool) -> Any:
+def _progress(enabled: bool, err: Console) -> Any:
     tty = sys.stderr.isatty()
     last = [-1]
 
@@ -74,8 +77,7 @@ def _progress(enabled: bool) -> Any:
         last[0] = step
         bar = "#" * step + "." * (20 - step)
         line = f"[{bar}] {t:6.2f}/{end:.2f} s  {state:<12}"
-        sys.stderr.write(("\r" + line) if tty else (line + "\n"))
-        sys.stderr.flush()
+        err.say(("\r" + line) if tty else line, end="" if tty else "\n")
 
     return show if enabled else None
 
@@ -141,7 +143,8 @@ def format_summary(summary: SessionSummary) -> str:
     lines.append(f"sim time {summary.sim_time_s:.3f} s, wall time {summary.wall_time_s:.3f} s, "
                  f"real-time factor {summary.real_time_factor:.1f}× at {summary.update_rate:g} Hz")
     if summary.interrupted:
-        lines.append("interrupted (Ctrl-C): the run ended early")
+        by = summary.stopped_by or "SIGINT"
+        lines.append(f"interrupted ({'Ctrl-C' if by == 'SIGINT' else by}): the run ended early")
     if summary.mode_manager_failure:
         lines.append(f"mode manager failed: {summary.mode_manager_failure}")
     if summary.error:
@@ -150,7 +153,17 @@ def format_summary(summary: SessionSummary) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Validate, build, run the script, report."""
+    """Check the outputs, validate, build, run the script, report.
+
+    From the recording's creation to the last file written, signals are cooperative
+    (:mod:`bar.cli.stops`): a signal ends the run between two ticks, the runner is stopped,
+    the recording and the summary are written whole, and the status is 128 + the signal.
+    A second signal is deferred until they are; it skips only the plot.
+    """
+    for path, what in ((args.record, "recording"), (args.plot, "plot"),
+                       (args.summary, "summary")):
+        if path:
+            check_output(path, what)
     report = validate_path(args.config)
     if report.loaded is None or report.chart is None:
         raise ConfigError(report.problems)
@@ -167,16 +180,35 @@ def run(args: argparse.Namespace) -> int:
     if args.viewer:
         viewer = _open_viewer(stack.hardware)
         loop.after_write.append(lambda t: viewer.sync() if viewer.is_running() else None)
+    out, err = Console(sys.stdout.fileno()), Console(sys.stderr.fileno())
+    try:
+        with log_to(err), STOPS.cooperative(
+                note=err.note, shielding="the recording and the summary are written"):
+            return _run(args, script, loop, out, err)
+    finally:
+        out.close()
+        trouble = out.trouble("bar sim: stdout")
+        if trouble:
+            err.say(trouble)
+        err.close()
+
+
+def _run(args: argparse.Namespace, script: list[ScriptEvent], loop: ControlLoop,
+         out: Console, err: Console) -> int:
     temp_dir = None
     record_path = args.record
     if args.plot and not record_path:
         temp_dir = tempfile.TemporaryDirectory(prefix="bar-sim-")
         record_path = str(Path(temp_dir.name) / "run.mcap")
     recorder = McapRecorder(record_path, loop) if record_path else None
-    hardware = stack.hardware
+    hardware = loop.stack.hardware
 
     def diverged() -> str:
         return str(getattr(hardware, "diverged", ""))
+
+    def stopped_by() -> str:
+        first = STOPS.first
+        return signal_name(first) if first is not None else ""
 
     runner_mode = args.runner
     if runner_mode == "auto":
@@ -185,37 +217,64 @@ def run(args: argparse.Namespace) -> int:
     remote_runner: RemoteRunner | None = None
     try:
         if runner_mode != "none" or args.runner == "none":
-            remote_runner = start_remote_runner(loop, args.config, runner_mode)
+            remote_runner = start_remote_runner(loop, args.config, runner_mode,
+                                                cancelled=STOPS.requested)
             if remote_runner.mode != runner_mode and not args.quiet:
-                sys.stderr.write(f"bar sim: {remote_runner.note}\n")
+                err.say(f"bar sim: {remote_runner.note}")
         summary = run_session(loop, script, args.duration, args.realtime,
-                              _progress(not args.quiet), stop_check=diverged)
+                              _progress(not args.quiet, err), stop_check=diverged,
+                              interrupt=stopped_by)
     finally:
         if remote_runner is not None:
             remote_runner.close()
         if recorder is not None:
             recorder.close()
         loop.stop()
+    if STOPS.requested() and not summary.stopped_by:  # the signal came after the last tick
+        summary.interrupted, summary.stopped_by = True, stopped_by()
     if remote_runner is not None:
         summary.extra["remote_runner"] = remote_runner.summary(loop)
     if not args.quiet:
-        sys.stderr.write("\n")
-    print(format_summary(summary))
-    if args.record:
-        print(f"recording: {args.record} ({recorder.messages if recorder else 0} messages)")
+        err.say("")
+    out.say(format_summary(summary))
+    failures: list[str] = []
+    if recorder is not None and recorder.error:
+        failures.append(recorder.error)
+    elif args.record:
+        out.say(f"recording: {args.record} ({recorder.messages if recorder else 0} messages)")
     if args.summary:
-        out = Path(args.summary)
-        try:
-            out.parent.mkdir(parents=True, exist_ok=True)
-            out.write_text(json.dumps(summary.as_dict(), indent=2) + "\n")
-        except OSError as exc:
-            raise BarError(f"cannot write the summary {out}: {exc}") from None
-        print(f"summary: {args.summary}")
+        written = _write_summary(Path(args.summary), summary)
+        if written:
+            failures.append(written)
+        else:
+            out.say(f"summary: {args.summary}")
+    STOPS.act_on_second()  # the recording and the summary are whole; skip only the plot
     if args.plot and record_path:
-        plot_recording(record_path, args.plot)
-        print(f"plot: {args.plot}")
+        if recorder is not None and recorder.error:
+            failures.append(f"no plot {args.plot}: the recording it is drawn from failed")
+        else:
+            try:
+                plot_recording(record_path, args.plot)
+                out.say(f"plot: {args.plot}")
+            except BarError as exc:
+                failures.append(str(exc))
     if temp_dir is not None:
         temp_dir.cleanup()
+    for failure in failures:
+        err.say(f"bar sim: error: {failure}")
+    if STOPS.first is not None:
+        return exit_code(STOPS.first)
     if summary.interrupted:
         return 130
-    return 1 if summary.error else 0
+    return 1 if summary.error or failures else 0
+
+
+def _write_summary(out: Path, summary: SessionSummary) -> str:
+    """Write the JSON summary; the reason it failed, or ''."""
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        with out.open("w") as stream:
+            stream.write(json.dumps(summary.as_dict(), indent=2) + "\n")
+    except OSError as exc:
+        return f"cannot write the summary {out}: {exc.strerror or exc}"
+    return ""

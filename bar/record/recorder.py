@@ -5,10 +5,15 @@ hardware, as MITCommand), ``/imu/data``, ``/control_mode``, ``/safety_status``,
 ``/standby_controller/state``. High-rate topics are kept at ``rate_hz`` (default 100);
 events (mode, safety, standby state) are all kept. ``close()`` always leaves a readable
 file, and is safe to call twice (a Ctrl-C path and a ``finally`` may both call it).
+
+A write that fails (the disk is full, the file is ``/dev/full``) never reaches the control
+loop: the recorder stops recording, remembers why in :attr:`McapRecorder.error`, and the
+command reports it after the run (``bar sim`` exits 1).
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 from pathlib import Path
 from typing import IO, Any
@@ -37,17 +42,23 @@ class McapRecorder:
             self._stream: IO[bytes] = self.path.open("wb")
         except OSError as exc:
             raise RecordingError(f"cannot write the recording {self.path}: {exc}") from None
-        self._writer = Writer(self._stream)
-        self._writer.start(profile="", library="bar")
-        self._schemas = {
-            name: self._writer.register_schema(name, "jsonschema", json.dumps(s).encode())
-            for name, s in SCHEMAS.items()
-        }
+        self.error = ""
+        """Why the recording could not be written; '' while all is well."""
+        self._closed = False
         self._channels: dict[str, int] = {}
+        self._schemas: dict[str, int] = {}
         self._every = 1.0 / rate_hz
         self._next: dict[str, float] = {}
-        self._closed = False
         self.messages = 0
+        self._writer = Writer(self._stream)
+        try:
+            self._writer.start(profile="", library="bar")
+            self._schemas = {
+                name: self._writer.register_schema(name, "jsonschema", json.dumps(s).encode())
+                for name, s in SCHEMAS.items()
+            }
+        except OSError as exc:
+            self._failed(exc)
         stack = loop.stack
         self._names = list(stack.loaded.robot.joint_names)
         stack.bus.tap(self._on_message)
@@ -61,7 +72,7 @@ class McapRecorder:
         channel = self._channels.get(topic)
         if channel is None:
             schema = SCHEMA_OF.get(type(msg))
-            if schema is None:
+            if schema is None or schema not in self._schemas:
                 return None
             channel = self._writer.register_channel(topic, "json", self._schemas[schema])
             self._channels[topic] = channel
@@ -75,12 +86,22 @@ class McapRecorder:
             if t < self._next.get(topic, 0.0):
                 return
             self._next[topic] = t + self._every
-        channel = self._channel(topic, msg)
-        if channel is None:
-            return
         ns = round(t * 1e9)
-        self._writer.add_message(channel, log_time=ns, data=encode(msg), publish_time=ns)
+        try:
+            channel = self._channel(topic, msg)
+            if channel is None:
+                return
+            self._writer.add_message(channel, log_time=ns, data=encode(msg), publish_time=ns)
+        except OSError as exc:  # never into the control loop: stop recording, say so later
+            self._failed(exc)
+            return
         self.messages += 1
+
+    def _failed(self, exc: OSError) -> None:
+        self.error = f"cannot write the recording {self.path}: {exc.strerror or exc}"
+        self._closed = True
+        with contextlib.suppress(OSError):
+            self._stream.close()
 
     def _on_commands(self, t: float) -> None:
         if self._closed or t < self._next.get(COMMANDS_TOPIC, 0.0):
@@ -92,10 +113,13 @@ class McapRecorder:
 
     def close(self) -> None:
         """Finish the file (summary, index) and close it."""
+        if self._on_commands in self.loop.after_write:
+            self.loop.after_write.remove(self._on_commands)
         if self._closed:
             return
         self._closed = True
-        if self._on_commands in self.loop.after_write:
-            self.loop.after_write.remove(self._on_commands)
-        self._writer.finish()
-        self._stream.close()
+        try:
+            self._writer.finish()
+            self._stream.close()
+        except OSError as exc:
+            self._failed(exc)

@@ -15,6 +15,7 @@ as the runner allows.
 It never waits for a runner that is not there: not while the runner's Zenoh liveliness
 token is absent (a killed runner's disappears when its connection drops), and after a wait
 of ``wait_s`` without an answer it stops waiting until the runner answers again. The
+``cancelled`` (bar sim: a signal came) ends a wait within 50 ms. The
 staleness rules are untouched: they run on the control clock in the controller, so a
 runner that dies mid-run leaves the robot in the stale policy within
 ``stale_command_timeout_ms`` plus a tick of *simulated* time.
@@ -36,6 +37,7 @@ from bar.transport import reliable
 
 log = logging.getLogger(__name__)
 GRID_EPSILON = 1e-6
+CANCEL_POLL_S = 0.05
 
 
 @dataclass
@@ -57,8 +59,10 @@ class RemoteLockstep:
     """``after_write`` hook: wait for the runner's answer to each of its steps."""
 
     def __init__(self, stack: Stack, controller: str, policy_dt: float,
-                 alive: Callable[[], bool], wait_s: float = 1.0) -> None:
+                 alive: Callable[[], bool], wait_s: float = 1.0,
+                 cancelled: Callable[[], bool] | None = None) -> None:
         self.controller = stack.manager.controller(controller)
+        self.cancelled = cancelled or (lambda: False)
         self.policy_dt = policy_dt
         self.alive = alive
         self.wait_s = wait_s
@@ -97,10 +101,18 @@ class RemoteLockstep:
                 return
             self.stats.waits += 1
             start = time.perf_counter()
-            answered = self._cond.wait_for(lambda: self._latest >= t - 1e-9,
-                                           timeout=self.wait_s)
+            deadline = start + self.wait_s
+            answered = False
+            while not self.cancelled():  # in slices, so that a stop is not held up
+                left = deadline - time.perf_counter()
+                if left <= 0:
+                    break
+                if self._cond.wait_for(lambda: self._latest >= t - 1e-9,
+                                       timeout=min(left, CANCEL_POLL_S)):
+                    answered = True
+                    break
             self.stats.wall_waiting_s += time.perf_counter() - start
-            if not answered:
+            if not answered and not self.cancelled():
                 self.stats.timeouts += 1
                 self._lost = True
                 log.warning("the policy runner did not answer the joint state of t = %.3f s "

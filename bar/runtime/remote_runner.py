@@ -6,7 +6,10 @@
   ``bar policy run CONFIG --connect <the bridge's endpoint>`` as a second process, wait for
   its liveliness token, and keep simulation and runner in lockstep
   (:class:`~bar.runtime.lockstep.RemoteLockstep`). At the end the runner gets SIGTERM
-  (SIGKILL after 5 s).
+  (SIGKILL after 5 s). The runner is never left behind: it is started with
+  ``BAR_PARENT_PID`` (:func:`bar.cli.stops.die_with_parent`), so it gets SIGTERM as soon as
+  bar sim is gone, even killed with SIGKILL. ``cancelled`` (bar sim: a signal came) ends
+  the wait for the runner to come up within 0.1 s.
 * **fallback**: if the second process cannot start — the endpoint is in use, the process
   exits or does not come up within ``start_timeout`` — the reason is said plainly and the
   same :class:`~bar.policy.runner.PolicyRunner` runs *inside* bar sim on the stack's bus
@@ -26,6 +29,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -38,6 +42,7 @@ log = logging.getLogger(__name__)
 START_TIMEOUT_S = 30.0
 STOP_TIMEOUT_S = 5.0
 MODES = ("process", "inprocess", "none")
+CANCELLED = "cancelled: a stop was requested while the runner was starting"
 
 
 @dataclass
@@ -114,8 +119,13 @@ def _tail(text: str, lines: int = 6) -> str:
 
 
 def start_remote_runner(loop: ControlLoop, config: str | Path, mode: str = "process",
-                        start_timeout: float = START_TIMEOUT_S) -> RemoteRunner:
-    """Start the runner ``mode`` asks for, falling back as the module docstring says."""
+                        start_timeout: float = START_TIMEOUT_S,
+                        cancelled: Callable[[], bool] | None = None) -> RemoteRunner:
+    """Start the runner ``mode`` asks for, falling back as the module docstring says.
+
+    When ``cancelled`` answers True while waiting for the process, the process is stopped
+    and the answer is mode ``none`` with the note "cancelled".
+    """
     from bar.policy.engine import load_metadata
     from bar.policy.runner import make_runner, resolve_policy
     from bar.policy.runner_spec import PolicyRunnerSpec
@@ -146,9 +156,13 @@ def start_remote_runner(loop: ControlLoop, config: str | Path, mode: str = "proc
             reason = str(exc)
         if bridge is not None:
             started = _start_process(loop, bridge, config, transport.peer_endpoints(),
-                                     spec.controller, meta.policy_dt, start_timeout)
+                                     spec.controller, meta.policy_dt, start_timeout,
+                                     cancelled or (lambda: False))
             if isinstance(started, RemoteRunner):
                 return started
+            if started == CANCELLED:
+                bridge.close()
+                return RemoteRunner("none", CANCELLED, spec.controller)
             reason = started
     try:
         runner = make_runner(loaded, stack.bus)
@@ -166,7 +180,8 @@ def start_remote_runner(loop: ControlLoop, config: str | Path, mode: str = "proc
 
 
 def _start_process(loop: ControlLoop, bridge: Any, config: str | Path, endpoints: list[str],
-                   controller: str, policy_dt: float, start_timeout: float) -> RemoteRunner | str:
+                   controller: str, policy_dt: float, start_timeout: float,
+                   cancelled: Callable[[], bool]) -> RemoteRunner | str:
     from bar.policy.runner import alive_name
 
     name = alive_name(controller)
@@ -179,7 +194,7 @@ def _start_process(loop: ControlLoop, bridge: Any, config: str | Path, endpoints
     command = [sys.executable, "-m", "bar.cli.main", "policy", "run", str(config)]
     for endpoint in endpoints:
         command += ["--connect", endpoint]
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    env = dict(os.environ, PYTHONUNBUFFERED="1", BAR_PARENT_PID=str(os.getpid()))
     with open(log_path, "wb") as out:
         try:
             process = subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT, env=env,
@@ -189,6 +204,10 @@ def _start_process(loop: ControlLoop, bridge: Any, config: str | Path, endpoints
             return f"{command[0]} could not be started: {exc}"
     deadline = time.monotonic() + start_timeout
     while not bridge.wait_alive(name, 0.1):
+        if cancelled():
+            _stop(process)
+            tmp.cleanup()
+            return CANCELLED
         if process.poll() is not None or time.monotonic() > deadline:
             code = _stop(process)
             text = log_path.read_text(errors="replace")
@@ -196,7 +215,8 @@ def _start_process(loop: ControlLoop, bridge: Any, config: str | Path, endpoints
             if code is not None and time.monotonic() <= deadline:
                 return f"bar policy run exited with status {code}: {_tail(text)}"
             return f"bar policy run did not come up within {start_timeout:g} s: {_tail(text)}"
-    lockstep = RemoteLockstep(loop.stack, controller, policy_dt, lambda: bridge.is_alive(name))
+    lockstep = RemoteLockstep(loop.stack, controller, policy_dt, lambda: bridge.is_alive(name),
+                              cancelled=cancelled)
     loop.after_write.append(lockstep)
     runner = RemoteRunner("process", f"second process over Zenoh at {', '.join(endpoints)}",
                           controller, ", ".join(endpoints), process, bridge, None, lockstep,

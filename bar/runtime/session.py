@@ -5,6 +5,10 @@ duration has passed, or the duration runs out; it records every transition with 
 and cause, the time spent in each mode, the standby pose error when standby finished,
 safety events, control overruns and the real-time factor. Ctrl-C ends the run early
 with the summary (and any recording) still written.
+
+``interrupt`` is polled every tick: a command that handles signals itself (``bar sim``:
+:mod:`bar.cli.stops`) ends the run there, between two ticks, instead of having an
+exception land wherever the signal did — inside a recorder's write, say.
 """
 
 from __future__ import annotations
@@ -45,6 +49,8 @@ class SessionSummary:
     script: list[dict[str, Any]]
     fallbacks: list[dict[str, Any]]
     interrupted: bool = False
+    stopped_by: str = ""
+    """The signal that ended the run early (``SIGINT``, ``SIGTERM``), if one did."""
     error: str = ""
     mode_manager_failure: str = ""
     extra: dict[str, Any] = field(default_factory=dict)
@@ -92,11 +98,13 @@ def run_session(
     realtime: bool = False,
     progress: Callable[[float, float, str], None] | None = None,
     stop_check: Callable[[], str] | None = None,
+    interrupt: Callable[[], str] | None = None,
 ) -> SessionSummary:
     """Run ``script`` on ``loop``; see the module docstring for when it stops.
 
     ``stop_check`` is called every tick; a non-empty answer ends the run with that error
-    (``bar sim`` uses it to stop on an unstable simulation).
+    (``bar sim`` uses it to stop on an unstable simulation). ``interrupt`` too: a
+    non-empty answer (the signal's name) ends it as interrupted.
     """
     stack = loop.stack
     runner = ScriptRunner(script, stack)
@@ -113,6 +121,7 @@ def run_session(
     ticks = round(end / period)
     overruns = 0
     interrupted = False
+    stopped_by = ""
     error = ""
     wall0 = time.perf_counter()
     next_progress = 0.0
@@ -123,6 +132,9 @@ def run_session(
     try:
         for k in range(ticks):
             if loop.finished or (stop_at is not None and k >= stop_at):
+                break
+            if interrupt is not None and (stopped_by := interrupt()):
+                interrupted = True
                 break
             loop.tick()
             if stop_at is None and stop_check is not None and (error := stop_check()):
@@ -136,6 +148,7 @@ def run_session(
                 progress(t, end, stack.mode_manager.state)
     except KeyboardInterrupt:
         interrupted = True
+        stopped_by = "SIGINT"
     finally:
         loop.before_update.remove(runner)
         loop.after_write.remove(observer)
@@ -161,6 +174,7 @@ def run_session(
         fallbacks=[{"t": f.time, "failed": f.failed, "reason": f.reason,
                     "activated": list(f.activated)} for f in loop.fallbacks],
         interrupted=interrupted,
+        stopped_by=stopped_by,
         error=error,
         extra={"pacing": pacer.stats().values()} if pacer is not None else {},
         mode_manager_failure=loop.mode_manager_failure,
