@@ -7,18 +7,22 @@ the control loop at its rate with a :class:`~bar.runtime.pacer.Pacer`. Input com
 ``--gamepad DEV`` (a Linux joystick), and from the trigger services. Every transition,
 refusal, safety change and script action is printed as it happens; at exit (quit,
 ``--duration``, Ctrl-C, SIGTERM, or an error) the motors leave motor mode and the loop's
-jitter and overrun report is printed, with the hardware's counters.
+jitter and overrun report is printed, with the hardware's counters. Output that cannot be
+written is dropped and counted, never a reason to stop.
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
+import signal
 import sys
 from collections.abc import Callable
 from typing import Any
 
 from bar.cli.args import positive_seconds
+from bar.cli.console import Console, log_to
+from bar.cli.stops import STOPS, exit_code, signal_name
 from bar.controllers import StandbyController
 from bar.errors import BarError, ConfigError
 from bar.hardware import SimulatedHardware
@@ -107,8 +111,15 @@ class _Printer:
             self._finished = finished
 
 
+_OUT: Console | None = None
+
+
 def _say(line: str) -> None:
-    print(line, flush=True)
+    """A line for the user: through the run's Console (never blocks, never raises)."""
+    if _OUT is not None:
+        _OUT.say(line)
+    else:
+        print(line, flush=True)
 
 
 def _open_bridge(stack: Stack) -> Any:
@@ -128,7 +139,30 @@ def _open_bridge(stack: Stack) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run until quit, --duration or Ctrl-C; 0 on a clean end, 130 when interrupted."""
+    """Run until quit, --duration or a signal; 0 on a clean end, 128 + N on signal N.
+
+    Everything the run prints goes through a :class:`~bar.cli.console.Console`, so a
+    closed, full or blocked stdout or stderr never stops or slows the loop. From before the
+    motors enter motor mode until they have left it, signals are cooperative
+    (:mod:`bar.cli.stops`): the loop ends at the next tick, and a second signal is deferred
+    until the motors are out of motor mode; it then skips the report.
+    """
+    global _OUT
+    out, err = Console(sys.stdout.fileno()), Console(sys.stderr.fileno())
+    _OUT = out
+    try:
+        with log_to(err):
+            return _run(args, err)
+    finally:
+        _OUT = None
+        out.close()
+        trouble = out.trouble("bar run: stdout")
+        if trouble:
+            err.say(trouble)
+        err.close()
+
+
+def _run(args: argparse.Namespace, err: Console) -> int:
     script = parse_script(args.script) if args.script else []
     report = validate_path(args.config)
     if report.loaded is None or report.chart is None:
@@ -155,7 +189,6 @@ def run(args: argparse.Namespace) -> int:
     _say(_banner(stack, args.config))
     result: WallRunResult | None = None
     realtime: RealtimeReport | None = None
-    code = 0
     if not args.no_realtime:  # before any motor is enabled: mlockall alone takes a while
         realtime = request_realtime(args.priority, args.cpu)
         for line in realtime.lines():
@@ -163,31 +196,35 @@ def run(args: argparse.Namespace) -> int:
     if not args.verbose:  # each motor fault is printed below; the log would repeat it
         logging.getLogger("bar.hardware.mit.driver").setLevel(logging.ERROR)
     bridge = None if args.no_transport else _open_bridge(stack)
-    try:
-        loop.start()
-        _say(f"{stack.clock.now():8.3f} s  start in {stack.mode_manager.state}: "
-             f"{', '.join(stack.manager.active_controllers())}")
-        if keyboard is not None:
-            keyboard.start()
-            _say(f"keys: {help_line()}")
-        if gamepad is not None:
-            gamepad.start()
-        printer = _Printer(stack, runner, _say)
-        pacer = Pacer(loop.period)
+    with STOPS.cooperative(note=err.note, shielding="the motors have left motor mode"):
         try:
-            result = WallClockRun(loop, pacer, args.duration, after_tick=printer).run()
-        except SystemExit as exc:  # SIGTERM or SIGHUP (the driver turns them into this)
-            result = WallRunResult(f"terminated ({exc.code})", pacer.stats())
-            code = exc.code if isinstance(exc.code, int) else 1
-    finally:
-        _shutdown(loop, keyboard, gamepad)
-        if bridge is not None:
-            bridge.close()
+            loop.start()
+            _say(f"{stack.clock.now():8.3f} s  start in {stack.mode_manager.state}: "
+                 f"{', '.join(stack.manager.active_controllers())}")
+            if keyboard is not None:
+                keyboard.start()
+                _say(f"keys: {help_line()}")
+            if gamepad is not None:
+                gamepad.start()
+            printer = _Printer(stack, runner, _say)
+            pacer = Pacer(loop.period)
+            result = WallClockRun(loop, pacer, args.duration, after_tick=printer,
+                                  interrupt=STOPS.reason).run()
+        finally:
+            if STOPS.requested():
+                err.say(f"bar run: {signal_name(STOPS.received[0])}: stopping; the motors "
+                        "leave motor mode")
+            _shutdown(loop, keyboard, gamepad)
+            for line in _motor_report(stack):  # said before a deferred signal may end it
+                _say(line)
+            if bridge is not None:
+                bridge.close()
+    STOPS.act_on_second()  # the motors are out of motor mode: a second signal ends it here
     assert result is not None
     for line in _report(stack, result):
         _say(line)
-    if result.reason.startswith("terminated"):
-        return code
+    if STOPS.first is not None:
+        return exit_code(STOPS.first)
     return 130 if result.reason == "interrupted" else 0
 
 
@@ -212,16 +249,19 @@ def _shutdown(loop: ControlLoop, keyboard: KeyboardIntents | None,
             try:
                 device.stop()
             except Exception as exc:  # the motors matter more
-                print(f"bar run: stopping {type(device).__name__}: {exc}", file=sys.stderr)
+                _say(f"bar run: stopping {type(device).__name__}: {exc}")
     try:
         loop.stop()
     except Exception as exc:
-        print(f"bar run: stopping the loop: {type(exc).__name__}: {exc}", file=sys.stderr)
+        _say(f"bar run: stopping the loop: {type(exc).__name__}: {exc}")
     finally:
-        loop.stack.hardware.stop()  # idempotent: makes sure motor mode is exited
+        try:
+            loop.stack.hardware.stop()  # idempotent: makes sure motor mode is exited
+        except KeyboardInterrupt:  # the driver deferred a Ctrl-C until every motor was told
+            STOPS.received.append(signal.SIGINT)
 
 
-def _report(stack: Stack, result: WallRunResult | None) -> list[str]:
+def _motor_report(stack: Stack) -> list[str]:
     lines: list[str] = []
     exit_report = getattr(stack.hardware, "exit_report", "")
     if exit_report:
@@ -229,6 +269,11 @@ def _report(stack: Stack, result: WallRunResult | None) -> list[str]:
     sim = getattr(stack.hardware, "sim", None)
     if sim is not None:
         lines.append(f"simulated motors still in motor mode: {len(sim.enabled())}")
+    return lines
+
+
+def _report(stack: Stack, result: WallRunResult | None) -> list[str]:
+    lines: list[str] = []
     if result is None:
         return lines
     lines.append(f"ended: {result.reason} at {stack.clock.now():.3f} s in "

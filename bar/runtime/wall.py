@@ -44,12 +44,16 @@ class WallClockRun:
         duration: float | None = None,
         after_tick: Callable[[float], None] | None = None,
         diagnostics_period_s: float = 1.0,
+        interrupt: Callable[[], str] | None = None,
     ) -> None:
         self.loop = loop
         self.pacer = pacer or Pacer(loop.period)
         self.duration = duration
         self.after_tick = after_tick
         self.diagnostics_period = diagnostics_period_s
+        self.interrupt = interrupt
+        """Polled every tick; a non-empty answer ends the run with that reason (``bar run``:
+        a signal came, see :mod:`bar.cli.stops`)."""
         self._pub = loop.stack.bus.publisher(DIAGNOSTICS_TOPIC, reliable(10))
         self._overruns_seen = 0
 
@@ -70,6 +74,9 @@ class WallClockRun:
                 while True:
                     if loop.finished:
                         reason = "quit"
+                        break
+                    if self.interrupt is not None and (stop := self.interrupt()):
+                        reason = stop
                         break
                     t = clock.now()
                     if self.duration is not None and t >= self.duration:
