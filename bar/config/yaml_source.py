@@ -9,6 +9,12 @@ number or a boolean (``1:``, ``true:``) becomes the text it stands for; a list o
 used as a key is an error. A file that cannot be parsed — bad syntax, a duplicate key, a
 byte that is not UTF-8 — is a :class:`~bar.errors.ConfigError` located at the offending
 line and column.
+
+Hostile files are refused the same way: a tag other than YAML's plain ones (``!!python/…``,
+``!foo``, ``!!binary``, ``!!set``) is an error at the tagged value, the data aliases expand
+to is bounded (:data:`MAX_NODES`: a "billion laughs" file is an error, not a hang), and
+only regular files are read — a FIFO or a device is refused after ``fstat`` on a
+non-blocking open, so reading never blocks on it — up to :data:`MAX_BYTES`.
 """
 
 from __future__ import annotations
@@ -19,14 +25,26 @@ from pathlib import Path
 from typing import Any
 
 from ruamel.yaml import YAML
-from ruamel.yaml.comments import CommentedMap, CommentedSeq
+from ruamel.yaml.comments import (
+    CommentedMap,
+    CommentedOrderedMap,
+    CommentedSeq,
+    CommentedSet,
+    TaggedScalar,
+)
 from ruamel.yaml.constructor import DuplicateKeyError
 from ruamel.yaml.error import MarkedYAMLError, YAMLError
 from ruamel.yaml.reader import ReaderError
 
 from bar.errors import ConfigError, Location, Problem
+from bar.files import read_regular_file
 
 KeyPath = tuple[str | int, ...]
+
+MAX_NODES = 250_000
+"""Values a document may expand to (aliases included); the shipped files have ~3,000."""
+MAX_BYTES = 16 * 1024 * 1024
+"""The largest YAML file read."""
 
 _DUPLICATE = re.compile(r'found duplicate key "(.*)" with value "(.*)" \(original value: "(.*)"\)')
 
@@ -114,7 +132,37 @@ def _key_location(node: CommentedMap, key: Any, file: str) -> Location:
     return Location(file, (node.lc.line or 0) + 1, (node.lc.col or 0) + 1)
 
 
-def _plain(node: Any, path: KeyPath, positions: Positions, problems: list[Problem]) -> Any:
+class _TooBig(Exception):
+    """The document expands to more than MAX_NODES values."""
+
+
+def _tag_of(node: Any) -> str | None:
+    """An explicit tag that is not one of YAML's plain ones, or None."""
+    if isinstance(node, TaggedScalar):
+        return str(node.tag.value)
+    if isinstance(node, CommentedSet | CommentedOrderedMap | bytes):
+        return {CommentedSet: "!!set", CommentedOrderedMap: "!!omap"}.get(type(node), "!!binary")
+    tag = getattr(node, "tag", None)
+    value = getattr(tag, "value", None)
+    if isinstance(node, CommentedMap | CommentedSeq) and value:
+        return str(value)
+    return None
+
+
+def _plain(node: Any, path: KeyPath, positions: Positions, problems: list[Problem],
+           budget: list[int] | None = None) -> Any:
+    if budget is None:
+        budget = [MAX_NODES]
+    budget[0] -= 1
+    if budget[0] < 0:
+        raise _TooBig
+    tag = _tag_of(node)
+    if tag is not None:
+        tag = tag.replace("tag:yaml.org,2002:", "!!")
+        problems.append(Problem(positions.lookup(path), format_path(path),
+                                f"the tag {tag} is not allowed: bar reads plain YAML values "
+                                "only"))
+        return None
     if isinstance(node, CommentedMap):
         out: dict[Any, Any] = {}
         for key, value in node.items():
@@ -131,14 +179,14 @@ def _plain(node: Any, path: KeyPath, positions: Positions, problems: list[Proble
                 )
                 continue
             positions.set((*path, name), where)
-            out[name] = _plain(value, (*path, name), positions, problems)
+            out[name] = _plain(value, (*path, name), positions, problems, budget)
         return out
     if isinstance(node, CommentedSeq):
         items: list[Any] = []
         for i, value in enumerate(node):
             line, col = node.lc.item(i)
             positions.set((*path, i), Location(positions.file, line + 1, col + 1))
-            items.append(_plain(value, (*path, i), positions, problems))
+            items.append(_plain(value, (*path, i), positions, problems, budget))
         return items
     if isinstance(node, bool) or node is None:
         return node
@@ -259,6 +307,9 @@ def parse_yaml(text: str, file: str) -> tuple[Any, Positions]:
         data = _plain(document, (), positions, problems)
     except RecursionError:
         problems.append(Problem(Location(file, 1, 1), "", "not readable: nested too deeply"))
+    except _TooBig:
+        problems = [Problem(Location(file, 1, 1), "", f"not readable: the document expands to "
+                            f"more than {MAX_NODES:,} values (aliases of aliases?)")]
     if problems:
         raise ConfigError(problems)
     return data, positions
@@ -274,7 +325,7 @@ def load_yaml(path: str | Path, name: str | None = None) -> tuple[Any, Positions
     path = Path(path)
     name = name or str(path)
     try:
-        raw = path.read_bytes()
+        raw = read_regular_file(path, MAX_BYTES)
     except OSError as exc:
         reason = exc.strerror or type(exc).__name__
         raise ConfigError([Problem(None, "", f"cannot read {name}: {reason}")]) from None

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from bar.files import regular_file_problem
 from bar.policy.errors import PolicyError
 from bar.policy.metadata import METADATA_KEY, PolicyMetadata
 
@@ -51,7 +52,14 @@ def graph_signature(path: str | Path) -> tuple[list[TensorInfo], list[TensorInfo
     """Inputs and outputs from the ONNX graph alone (no weights read, no session)."""
     import onnx
 
-    model = onnx.load(str(path), load_external_data=False)
+    unreadable = regular_file_problem(path)
+    if unreadable:
+        raise PolicyError(f"cannot read the policy file {path}: {unreadable}")
+    try:
+        model = onnx.load(str(path), load_external_data=False)
+    except Exception as exc:  # protobuf's DecodeError and friends: a corrupted file
+        raise PolicyError(f"{path} is not a readable ONNX model (corrupted or truncated?): "
+                          f"{type(exc).__name__}: {exc}") from None
     initializers = {i.name for i in model.graph.initializer}
 
     def info(value: onnx.ValueInfoProto) -> TensorInfo:
@@ -111,8 +119,11 @@ class OnnxPolicyModel:
         import onnxruntime as ort
 
         self.path = Path(path)
-        if not self.path.is_file():
+        if not self.path.exists():
             raise PolicyError(f"policy file {self.path} does not exist")
+        unreadable = regular_file_problem(self.path)  # a FIFO would block onnxruntime
+        if unreadable:
+            raise PolicyError(f"cannot read the policy file {self.path}: {unreadable}")
         options = ort.SessionOptions()
         options.intra_op_num_threads = 1
         options.inter_op_num_threads = 1

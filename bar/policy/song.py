@@ -5,6 +5,8 @@ times are seconds) and keeps each note as an interval [on, off) — a note-on wi
 0 counts as a note-off, a note still on at the end lasts to the end of the file. Key ``k``
 is MIDI note ``first_note + k``; notes outside the keyboard are counted and ignored.
 ``goal_at(t)`` is 1 for every key whose note sounds at song time ``t - lead_in_s``.
+Files bar cannot time are refused plainly: type 2, SMPTE time division, 0 ticks per beat,
+and anything that is not a regular file (a FIFO is not opened).
 
 :class:`KeyPressTracker` compares, at each policy step, the keys that must be down now
 (the goal at lookahead 0) with the keys that *are* down, and sums true positives (down
@@ -22,6 +24,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from bar.files import regular_file_problem
 from bar.policy.errors import PolicyError
 
 
@@ -36,19 +39,35 @@ class MidiSong:
         self.first_note = first_note
         self.keys = keys
         self.lead_in_s = lead_in_s
+        if not self.path.exists():
+            raise PolicyError(f"MIDI file {self.path} does not exist")
+        unreadable = regular_file_problem(self.path)  # a FIFO would block mido's open
+        if unreadable:
+            raise PolicyError(f"cannot read the MIDI file {self.path}: {unreadable}")
         try:
             midi = mido.MidiFile(str(self.path))
-        except FileNotFoundError:
-            raise PolicyError(f"MIDI file {self.path} does not exist") from None
         except Exception as exc:  # mido raises OSError, EOFError, ValueError, KeyError...
             raise PolicyError(f"{self.path} is not a readable MIDI file: {exc}") from None
+        if midi.type == 2:
+            raise PolicyError(f"{self.path} is a type-2 MIDI file (independent sequences); "
+                              "bar plays type 0 and type 1 files")
+        if midi.ticks_per_beat >= 0x8000:
+            raise PolicyError(f"{self.path} uses SMPTE time division; bar reads files timed "
+                              "in ticks per beat")
+        if midi.ticks_per_beat <= 0:
+            raise PolicyError(f"{self.path}: ticks_per_beat is {midi.ticks_per_beat}; a MIDI "
+                              "file needs at least 1 tick per beat")
+        try:
+            events = list(midi)  # merged tracks; msg.time is seconds since the previous one
+        except Exception as exc:  # a tempo of 0, a track mido cannot merge...
+            raise PolicyError(f"{self.path}: the MIDI events cannot be timed: {exc}") from None
         starts: list[float] = []
         ends: list[float] = []
         notes: list[int] = []
         sounding: dict[tuple[int, int], list[float]] = {}
         self.ignored_notes = 0
         t = 0.0
-        for msg in midi:  # merged tracks; msg.time is seconds since the previous message
+        for msg in events:
             t += float(msg.time)
             if msg.type not in ("note_on", "note_off"):
                 continue

@@ -179,3 +179,52 @@ def test_parse_yaml_raises_config_error_with_every_located_problem():
 def test_number_key_and_text_key_for_the_same_name_are_a_duplicate(write):
     problem = only_problem(write(SMALL_ROBOT + "7: a\n'7': b\n"))
     assert (problem.location.line, problem.path, problem.message) == (14, "7", "duplicate key '7'")
+
+
+def _parse_problems(text: str) -> list[str]:
+    try:
+        parse_yaml(text, "f.yaml")
+    except ConfigError as exc:
+        return [str(p) for p in exc.problems]
+    raise AssertionError("parsed without a problem")
+
+
+def test_python_and_unknown_tags_are_refused_at_the_tagged_value():
+    found = _parse_problems('a: 1\nb: !!python/object/apply:os.system ["echo hi"]\n'
+                            "c: !local 3\nd: !!binary aGk=\n")
+    assert found[0] == ("f.yaml:2:1: b: the tag !!python/object/apply:os.system is not "
+                        "allowed: bar reads plain YAML values only")
+    assert found[1].startswith("f.yaml:3:1: c: the tag !local is not allowed")
+    assert found[2].startswith("f.yaml:4:1: d: the tag !!binary is not allowed")
+
+
+def test_alias_expansion_is_bounded_billion_laughs():
+    levels = ["a0: &a0 [x, x, x, x, x, x, x, x, x, x]"]
+    for i in range(1, 9):  # 10**9 values if expanded
+        levels.append(f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 10) + "]")
+    found = _parse_problems("\n".join(levels) + "\n")
+    assert found == ["f.yaml:1:1: not readable: the document expands to more than 250,000 "
+                     "values (aliases of aliases?)"]
+
+
+def test_a_few_aliases_still_work():
+    data, _ = parse_yaml("a: &g [1, 2]\nb: *g\n", "f.yaml")
+    assert data == {"a": [1, 2], "b": [1, 2]}
+
+
+def test_a_fifo_or_a_device_is_refused_without_blocking(tmp_path):
+    import os
+
+    fifo = tmp_path / "robot.yaml"
+    os.mkfifo(fifo)  # nobody ever writes: opening it for reading would block forever
+    for path, kind in ((fifo, "a FIFO (named pipe)"), ("/dev/zero", "a device")):
+        _loaded, problems = check_file(path)
+        assert [p.message for p in problems] == [
+            f"cannot read {path}: {kind}, not a regular file"]
+
+
+def test_an_empty_or_comment_only_file_is_a_located_error(write):
+    for text in ("", "# nothing but a comment\n\n"):
+        problem = only_problem(write(text))
+        assert problem.location is not None and problem.location.line == 1
+        assert "the file is empty" in problem.message
