@@ -51,7 +51,7 @@ class MidiSong:
         if midi.type == 2:
             raise PolicyError(f"{self.path} is a type-2 MIDI file (independent sequences); "
                               "bar plays type 0 and type 1 files")
-        if midi.ticks_per_beat >= 0x8000:
+        if midi.ticks_per_beat < 0 or midi.ticks_per_beat >= 0x8000:  # top bit: SMPTE
             raise PolicyError(f"{self.path} uses SMPTE time division; bar reads files timed "
                               "in ticks per beat")
         if midi.ticks_per_beat <= 0:
