@@ -228,3 +228,16 @@ def test_an_empty_or_comment_only_file_is_a_located_error(write):
         problem = only_problem(write(text))
         assert problem.location is not None and problem.location.line == 1
         assert "the file is empty" in problem.message
+
+
+def test_an_empty_chart_file_is_a_located_error():
+    from bar.modes.spec import parse_chart
+
+    for text in ("", "# a chart, one day\n"):
+        try:
+            parse_chart(text, "chart.yaml")
+        except ConfigError as exc:
+            assert [str(p) for p in exc.problems] == [
+                "chart.yaml:1:1: expected a mapping (key: value), got nothing (an empty value)"]
+        else:
+            raise AssertionError("an empty chart was accepted")
