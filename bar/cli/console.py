@@ -24,15 +24,20 @@ import os
 import threading
 from collections import deque
 from collections.abc import Iterator
+from typing import IO
 
 CAPACITY = 10_000
 CLOSE_TIMEOUT_S = 2.0
 
 
 class Console:
-    """Lines for one file descriptor, written by a daemon thread."""
+    """Lines for one file descriptor, written by a daemon thread.
 
-    def __init__(self, fd: int, capacity: int = CAPACITY) -> None:
+    ``fd`` may also be a text stream without a file descriptor (pytest's captured
+    ``sys.stdout``): it is then written with ``write`` and ``flush``.
+    """
+
+    def __init__(self, fd: int | IO[str], capacity: int = CAPACITY) -> None:
         self.fd = fd
         self.capacity = capacity
         self.failed = ""
@@ -75,12 +80,16 @@ class Console:
         if self.failed:
             self.lost += 1
             return
-        data = text.encode(errors="replace")
         try:
+            if not isinstance(self.fd, int):
+                self.fd.write(text)
+                self.fd.flush()
+                return
+            data = text.encode(errors="replace")
             while data:
                 data = data[os.write(self.fd, data):]
-        except OSError as exc:
-            self.failed = exc.strerror or type(exc).__name__
+        except (OSError, ValueError) as exc:  # ValueError: the stream was closed
+            self.failed = getattr(exc, "strerror", None) or str(exc) or type(exc).__name__
             self.lost += 1
 
     def close(self, timeout: float = CLOSE_TIMEOUT_S) -> bool:
@@ -99,6 +108,17 @@ class Console:
             return ""
         why = f" ({self.failed})" if self.failed else " (the stream was too slow)"
         return f"{name}: {self.lost} lines not written{why}"
+
+
+def console_for(stream: IO[str]) -> Console:
+    """A Console on ``stream``'s file descriptor, or on the stream itself if it has none."""
+    with contextlib.suppress(OSError, ValueError):
+        stream.flush()  # what was printed before comes first
+    try:
+        fd = stream.fileno()
+    except (OSError, ValueError, AttributeError):
+        return Console(stream)
+    return Console(fd)
 
 
 class ConsoleLogHandler(logging.Handler):

@@ -21,7 +21,7 @@ from collections.abc import Callable
 from typing import Any
 
 from bar.cli.args import positive_seconds
-from bar.cli.console import Console, log_to
+from bar.cli.console import Console, console_for, log_to
 from bar.cli.stops import STOPS, exit_code, signal_name
 from bar.controllers import StandbyController
 from bar.errors import BarError, ConfigError
@@ -148,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
     until the motors are out of motor mode; it then skips the report.
     """
     global _OUT
-    out, err = Console(sys.stdout.fileno()), Console(sys.stderr.fileno())
+    out, err = console_for(sys.stdout), console_for(sys.stderr)
     _OUT = out
     try:
         with log_to(err):

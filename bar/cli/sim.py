@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from bar.cli.args import positive_seconds
-from bar.cli.console import Console, log_to
+from bar.cli.console import Console, console_for, log_to
 from bar.cli.outputs import check_output
 from bar.cli.stops import STOPS, exit_code, signal_name
 from bar.cli.validate import DEFAULT_CONFIG
@@ -180,7 +180,7 @@ def run(args: argparse.Namespace) -> int:
     if args.viewer:
         viewer = _open_viewer(stack.hardware)
         loop.after_write.append(lambda t: viewer.sync() if viewer.is_running() else None)
-    out, err = Console(sys.stdout.fileno()), Console(sys.stderr.fileno())
+    out, err = console_for(sys.stdout), console_for(sys.stderr)
     try:
         with log_to(err), STOPS.cooperative(
                 note=err.note, shielding="the recording and the summary are written"):

@@ -199,9 +199,10 @@ def test_outputs_go_into_folders_that_do_not_exist_yet(tmp_path: Path) -> None:
     assert all((out / name).exists() for name in ("r.mcap", "s.json", "p.png"))
 
 
-def test_an_output_that_cannot_be_written_is_a_clear_error() -> None:
+def test_an_output_that_cannot_be_written_is_a_clear_usage_error_before_the_run() -> None:
     result = run_bar("sim", "--quiet", "--duration", "1", "--record", "/proc/bar/r.mcap")
-    assert result.returncode == 1
+    assert result.returncode == 2
+    assert "transitions:" not in result.stdout
     assert "cannot write the recording /proc/bar/r.mcap" in result.stderr
     assert "Traceback" not in result.stderr
 
