@@ -22,7 +22,7 @@ from pathlib import Path
 BAR = Path(__file__).resolve().parents[2] / "bar"
 
 LAYERS: list[set[str]] = [
-    {"errors", "msgs", "spec"},  # base modules at bar/ top level: no bar imports of their own
+    {"errors", "msgs", "spec", "files"},  # base modules at bar/ top level: no bar imports of their own
     {"transport"},
     {"control"},
     {"policy"},  # a library: no config, no controller, no runner (runners are runtime)
@@ -189,7 +189,7 @@ def test_the_policy_runners_live_in_runtime_and_policy_imports_no_runtime() -> N
     assert not [m for m in graph if m in ("bar.policy.runner", "bar.policy.piano")]
     policy_imports = {unit_of(t) for m, ts in graph.items() if unit_of(m) == "policy"
                       for t in ts}
-    assert policy_imports <= {"errors", "msgs", "spec", "transport", "control", "policy"}
+    assert policy_imports <= {"errors", "msgs", "spec", "files", "transport", "control", "policy"}
 
 
 # ---------------------------------------------------------------- the checker itself
