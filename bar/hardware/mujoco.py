@@ -38,6 +38,7 @@ from bar.errors import HardwareError
 from bar.hardware.base import HardwareState
 from bar.hardware.mujoco_base import BaseWatch
 from bar.hardware.mujoco_model import ModelError, load_model
+from bar.hardware.piano_sensor import KeyboardSensor
 from bar.spec import StrictSpec
 
 log = logging.getLogger(__name__)
@@ -178,6 +179,8 @@ class MujocoHardware:
             self.base = BaseWatch(self.model, self.data, self._body_id, loaded.support_id)
             self.base.start()
         self.viewer: object | None = None
+        # Key joints (key_<note>) of a simulated piano: not robot joints, read as key states.
+        self.keyboard = KeyboardSensor.find(self.model, self.data)
 
     def _clamp_into_ranges(self) -> list[str]:
         """Put every limited robot joint inside its range; the ones moved, for the log."""
