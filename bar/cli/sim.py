@@ -26,6 +26,7 @@ from bar.hardware.mujoco_base import format_base, release_markers
 from bar.record import McapRecorder, plot_recording
 from bar.runtime import ControlLoop, build_stack
 from bar.runtime.remote_runner import MODES as RUNNER_MODES
+from bar.runtime.piano_session import piano_script
 from bar.runtime.remote_runner import RemoteRunner, start_remote_runner
 from bar.runtime.script import parse_script
 from bar.runtime.session import DEFAULT_SCRIPT, SessionSummary, run_session
@@ -135,6 +136,15 @@ def format_summary(summary: SessionSummary) -> str:
                          "timeouts")
     if summary.extra.get("base"):
         lines.append(format_base(summary.extra["base"]))
+    piano = summary.extra.get("piano")
+    if piano:
+        def fmt(v: float | None) -> str:
+            return "n/a" if v is None else f"{v:.3f}"
+
+        lines.append(f"piano: F1 {fmt(piano['f1'])} (precision {fmt(piano['precision'])}, "
+                     f"recall {fmt(piano['recall'])}) over {piano['steps']} steps; "
+                     f"{piano['keys_pressed']} key presses, {piano['notes_in_song']} notes "
+                     "in the song")
     lines.append(f"control overruns: {summary.control_overruns}")
     pacing = summary.extra.get("pacing")
     if pacing:
@@ -161,6 +171,7 @@ def run(args: argparse.Namespace) -> int:
     if text is None:
         runner_spec = report.loaded.config.policy_runner
         text = SIM_SCRIPT if runner_spec is not None and runner_spec.policy else DEFAULT_SCRIPT
+        text = piano_script(report.loaded) or text  # a piano runner: the song's length
     script = parse_script(text)
     stack = build_stack(report.loaded, chart=report.chart)
     if not hasattr(stack.hardware, "step"):

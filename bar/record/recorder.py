@@ -2,7 +2,8 @@
 
 Topics: ``/lite/joint_states``, ``/lite/joint_commands`` (the commands handed to the
 hardware, as MITCommand), ``/imu/data``, ``/control_mode``, ``/safety_status``,
-``/standby_controller/state``. High-rate topics are kept at ``rate_hz`` (default 100);
+``/standby_controller/state``, and a simulated piano's ``/piano/key_states`` and
+``/piano/goal`` (at the policy rate). High-rate topics are kept at ``rate_hz`` (default 100);
 events (mode, safety, standby state) are all kept. ``close()`` always leaves a readable
 file, and is safe to call twice (a Ctrl-C path and a ``finally`` may both call it).
 """
@@ -23,7 +24,7 @@ from bar.runtime.loop import ControlLoop
 COMMANDS_TOPIC = "/lite/joint_commands"
 HIGH_RATE = {"/lite/joint_states", "/imu/data", COMMANDS_TOPIC}
 TOPICS = ("/lite/joint_states", COMMANDS_TOPIC, "/imu/data", "/control_mode", "/safety_status",
-          "/standby_controller/state")
+          "/standby_controller/state", "/piano/key_states", "/piano/goal")
 
 
 class McapRecorder:

@@ -20,6 +20,7 @@ import numpy as np
 from bar.controllers import StandbyController
 from bar.runtime.loop import ControlLoop
 from bar.runtime.pacer import Pacer
+from bar.runtime.piano_session import PianoSession
 from bar.runtime.script import ScriptEvent, ScriptRunner
 from bar.transport.zenoh_bridge import bridge_counters
 
@@ -104,6 +105,7 @@ def run_session(
     observer = _Observer(loop)
     loop.before_update.append(runner)
     loop.after_write.append(observer)
+    piano = PianoSession.attach(loop)  # a simulated keyboard: key states out, presses scored
     if not loop._started:
         loop.start()
     end = duration if duration is not None else max(
@@ -140,6 +142,8 @@ def run_session(
     finally:
         loop.before_update.remove(runner)
         loop.after_write.remove(observer)
+        if piano is not None:
+            piano.detach()
     wall = time.perf_counter() - wall0
     sim_time = stack.clock.now()
     mm = stack.mode_manager
@@ -147,6 +151,8 @@ def run_session(
     transport = bridge_counters(stack.bus)  # what the stack's Zenoh bridges let in or refused
     if transport:
         extra["transport"] = transport
+    if piano is not None:
+        extra["piano"] = piano.summary()
     return SessionSummary(
         transitions=[
             {"t": round(r.t, 6), "from": r.source, "to": r.target, "event": r.event,
