@@ -118,3 +118,74 @@ def plot_recording(
     finally:
         plt.close(fig)
     return out
+
+
+def _key_intervals(rows: list[tuple[float, dict[str, Any]]], threshold: float
+                   ) -> dict[str, list[tuple[float, float]]]:
+    """Per key name, the [start, end) spans where its value was at least ``threshold``."""
+    spans: dict[str, list[tuple[float, float]]] = {}
+    since: dict[str, float] = {}
+    last = 0.0
+    for t, msg in rows:
+        last = t
+        for name, value in zip(msg.get("name", []), msg.get("position", []), strict=False):
+            down = value is not None and value >= threshold
+            if down and name not in since:
+                since[name] = t
+            elif not down and name in since:
+                spans.setdefault(name, []).append((since.pop(name), t))
+    for name, start in since.items():
+        spans.setdefault(name, []).append((start, last))
+    return spans
+
+
+def plot_piano_roll(path: str | Path, out: str | Path, threshold: float = 0.5) -> Path:
+    """Draw a piano roll of ``path``: the song's goal (``/piano/goal``) against the keys
+    played (``/piano/key_states`` at or above ``threshold``), one row per key; return ``out``.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    data = read_recording(path)
+    keys = data.get("/piano/key_states", [])
+    if not keys:
+        raise PlotError(f"{path} has no /piano/key_states: record a run on a piano scene "
+                        "(bar sim CONFIG --record FILE.mcap)")
+    goal = _key_intervals(data.get("/piano/goal", []), 0.5)
+    played = _key_intervals(keys, threshold)
+    notes = sorted({int(n.rsplit("_", 1)[1]) for n in (*goal, *played)
+                    if n.rsplit("_", 1)[-1].isdigit()})
+    if not notes:
+        raise PlotError(f"{path}: no key was wanted or pressed")
+    fig, ax = plt.subplots(figsize=(12, 0.28 * len(notes) + 1.6))
+    for row, note in enumerate(notes):
+        name = f"key_{note}"
+        for start, stop in goal.get(name, []):
+            ax.add_patch(plt.Rectangle((start, row - 0.4), stop - start, 0.8,
+                                       color="#90caf9", lw=0))
+        for start, stop in played.get(name, []):
+            ax.add_patch(plt.Rectangle((start, row - 0.18), stop - start, 0.36,
+                                       color="#d32f2f", lw=0))
+    names = ["C", "C♯", "D", "D♯", "E", "F", "F♯", "G", "G♯", "A", "A♯", "B"]
+    ax.set_yticks(range(len(notes)))
+    ax.set_yticklabels([f"{names[n % 12]}{n // 12 - 1} ({n})" for n in notes], fontsize=7)
+    t_end = max(r[0] for r in keys)
+    t_start = min((s for spans in (*goal.values(), *played.values()) for s, _ in spans),
+                  default=0.0)
+    ax.set_xlim(max(0.0, t_start - 0.5), t_end)
+    ax.set_ylim(-0.7, len(notes) - 0.3)
+    ax.set_xlabel("time (s)", fontsize=8)
+    ax.set_title(f"{Path(path).name}: song goal (blue) against keys played (red, at "
+                 f"{threshold:g} of travel or more)", fontsize=9)
+    fig.tight_layout()
+    out = Path(out)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(out, dpi=110)
+    except OSError as exc:
+        raise PlotError(f"cannot write the plot {out}: {exc}") from None
+    finally:
+        plt.close(fig)
+    return out
