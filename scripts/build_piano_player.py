@@ -156,7 +156,8 @@ class Planner:
         mujoco.mj_kinematics(self.model, d)
         return d.site(f"{side}_press").xpos.copy()
 
-    def gravity_offset(self, q: NDArray[np.float64], kp: NDArray[np.float64]) -> NDArray[np.float64]:
+    def gravity_offset(self, q: NDArray[np.float64],
+                       kp: NDArray[np.float64]) -> NDArray[np.float64]:
         """q* − q that makes the PD law hold q against gravity: qfrc_bias(q) / kp."""
         d = self.data
         d.qpos[:] = self.model.qpos0

@@ -25,8 +25,8 @@ from bar.hardware import MujocoHardware
 from bar.hardware.mujoco_base import format_base, release_markers
 from bar.record import McapRecorder, plot_recording
 from bar.runtime import ControlLoop, build_stack
-from bar.runtime.remote_runner import MODES as RUNNER_MODES
 from bar.runtime.piano_session import piano_script
+from bar.runtime.remote_runner import MODES as RUNNER_MODES
 from bar.runtime.remote_runner import RemoteRunner, start_remote_runner
 from bar.runtime.script import parse_script
 from bar.runtime.session import DEFAULT_SCRIPT, SessionSummary, run_session

@@ -140,7 +140,11 @@ class KeyboardLayout:
 
 
 def keyboard_mjcf(layout: KeyboardLayout) -> str:
-    """The keyboard's ``<default>``, ``<asset>`` and ``<worldbody>`` MJCF elements."""
+    """The keyboard's ``<default>``, ``<asset>`` and ``<worldbody>`` MJCF elements.
+
+    Joint ranges are in radians: the model including them needs ``<compiler angle="radian"/>``
+    (bar_lite.xml has it).
+    """
     lines = [
         "  <default>",
         '    <default class="piano_key">',
