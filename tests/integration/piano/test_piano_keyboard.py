@@ -72,7 +72,8 @@ def test_a_pressed_key_stops_at_its_travel_and_springs_back_when_released() -> N
     data.qfrc_applied[:] = 0
     depth = sensor.read().copy()
     assert depth[64 - 48] == pytest.approx(1.0, abs=0.02)  # on its stop
-    assert model.jnt_range[model.joint("key_64").id][1] * 0.150 == pytest.approx(KEY_TRAVEL, abs=1e-6)
+    travel = model.jnt_range[model.joint("key_64").id][1] * 0.150
+    assert travel == pytest.approx(KEY_TRAVEL, abs=1e-6)
     assert sensor.pressed() == [64]
     for _ in range(500):
         mujoco.mj_step(model, data)
