@@ -24,7 +24,10 @@ from bar.runtime.loop import ControlLoop
 COMMANDS_TOPIC = "/lite/joint_commands"
 HIGH_RATE = {"/lite/joint_states", "/imu/data", COMMANDS_TOPIC}
 TOPICS = ("/lite/joint_states", COMMANDS_TOPIC, "/imu/data", "/control_mode", "/safety_status",
-          "/standby_controller/state", "/piano/key_states", "/piano/goal")
+          "/standby_controller/state")
+PIANO_TOPICS = ("/piano/key_states", "/piano/goal")
+"""Recorded too when a simulated piano publishes them (not every robot has one)."""
+RECORDED = frozenset((*TOPICS, *PIANO_TOPICS))
 
 
 class McapRecorder:
@@ -69,7 +72,7 @@ class McapRecorder:
         return channel
 
     def _on_message(self, topic: str, msg: Any) -> None:
-        if self._closed or topic not in TOPICS:
+        if self._closed or topic not in RECORDED:
             return
         t = self.loop.stack.clock.now()
         if topic in HIGH_RATE:
