@@ -2,7 +2,8 @@
 
 Topics: ``/lite/joint_states``, ``/lite/joint_commands`` (the commands handed to the
 hardware, as MITCommand), ``/imu/data``, ``/control_mode``, ``/safety_status``,
-``/standby_controller/state``. High-rate topics are kept at ``rate_hz`` (default 100);
+``/standby_controller/state``, and a simulated piano's ``/piano/key_states`` and
+``/piano/goal`` (at the policy rate). High-rate topics are kept at ``rate_hz`` (default 100);
 events (mode, safety, standby state) are all kept. ``close()`` always leaves a readable
 file, and is safe to call twice (a Ctrl-C path and a ``finally`` may both call it).
 
@@ -29,6 +30,9 @@ COMMANDS_TOPIC = "/lite/joint_commands"
 HIGH_RATE = {"/lite/joint_states", "/imu/data", COMMANDS_TOPIC}
 TOPICS = ("/lite/joint_states", COMMANDS_TOPIC, "/imu/data", "/control_mode", "/safety_status",
           "/standby_controller/state")
+PIANO_TOPICS = ("/piano/key_states", "/piano/goal")
+"""Recorded too when a simulated piano publishes them (not every robot has one)."""
+RECORDED = frozenset((*TOPICS, *PIANO_TOPICS))
 
 
 class McapRecorder:
@@ -79,7 +83,7 @@ class McapRecorder:
         return channel
 
     def _on_message(self, topic: str, msg: Any) -> None:
-        if self._closed or topic not in TOPICS:
+        if self._closed or topic not in RECORDED:
             return
         t = self.loop.stack.clock.now()
         if topic in HIGH_RATE:
