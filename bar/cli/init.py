@@ -28,6 +28,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
                    help="the standing pose and initial state (default: the keyframe named "
                         "home, stand or standing, else the first)")
     p.add_argument("--force", action="store_true", help="overwrite existing files")
+    p.add_argument("--policy", metavar="FILE.onnx",
+                   help="a policy to run: locomotion runs it in-process, remote from "
+                        "`bar policy run`; standby pose and gains come from it")
+    p.add_argument("--policy-metadata", metavar="META",
+                   help="the policy's metadata when not in the file (deploy.yaml, meta.json, "
+                        "meta.yaml)")
     p.set_defaults(run=run)
 
 
@@ -36,6 +42,25 @@ def _floor_warning(model: Path) -> str:
     hint = f"; {', '.join(scenes)} next to it may add one" if scenes else ""
     return (f"warning: {model.name} has no floor (no geometry outside the robot): the floating "
             f"robot will fall freely once released and bar sim will stop with an error{hint}")
+
+
+def _with_policy(robot: Path, policy: Path, metadata: str | None) -> None:
+    """Make the written robot file run ``policy`` (bar/config/from_policy.py)."""
+    from bar.config.from_policy import apply_policy
+
+    try:
+        text, plan = apply_policy(robot.read_text(), robot, policy,
+                                  Path(metadata) if metadata else None)
+    except ValueError as exc:
+        raise BarError(str(exc)) from None
+    robot.write_text(text)
+    for note in plan.notes:
+        print(f"note: {note}")
+    if plan.converted is not None:
+        print(f"wrote {plan.converted}: {policy.name} with bar's metadata (from {plan.kind})")
+    print(f"policy: {plan.policy_ref} ({plan.kind} metadata, {plan.observation_dim} "
+          "observations) in locomotion (in-process) and remote (bar policy run); standby "
+          "pose and gains from it; the support lets go on entering either")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -50,6 +75,10 @@ def run(args: argparse.Namespace) -> int:
         raise BarError(str(exc)) from None
     except HardwareError:
         raise
+    if args.policy_metadata and not args.policy:
+        raise BarError("--policy-metadata needs --policy FILE.onnx")
+    if args.policy:
+        _with_policy(robot, Path(args.policy), args.policy_metadata)
     print(f"wrote {robot} and {chart}")
     if info.keyframe is not None:
         print(f"standby pose and initial state: keyframe {info.keyframe!r} "

@@ -247,48 +247,12 @@ def _robot_joints(config: str | None) -> tuple[list[str] | None, Any]:
 
 def _metadata_from_file(path: Path, source: Path, joints: list[str] | None) -> Any:
     """PolicyMetadata from META (bar's YAML, unitree deploy.yaml, holosoma/mjlab keys)."""
-    from pydantic import ValidationError
+    from bar.policy.convert import metadata_from_file
 
-    from bar.config.pydantic_errors import validation_problems
-    from bar.config.yaml_source import load_yaml
-    from bar.policy.deploy_yaml import read_deploy_yaml
-    from bar.policy.metadata import PolicyMetadata
-    from bar.policy.readers import MetadataReading, read_onnx_props, read_props
-
-    if not path.is_file():
-        raise BarError(f"{path} does not exist")
-    data, positions = load_yaml(path)  # JSON is YAML too
-    if not isinstance(data, dict):
-        raise BarError(f"{path}: expected a mapping at the top")
-    reading: MetadataReading
-    if "joint_ids_map" in data:
-        if joints is None:
-            raise BarError(f"{path} is a unitree deploy.yaml: its joint_ids_map indexes the "
-                           "robot's joints; give the robot file with --config ROBOT.yaml")
-        reading = read_deploy_yaml(path, joints)
-    elif "default_joint_position" in data:
-        try:
-            return PolicyMetadata.model_validate(data), "bar"
-        except ValidationError as exc:
-            raise ConfigError(validation_problems(exc, data, positions, (),
-                                                  PolicyMetadata)) from None
-    else:
-        # Other exporters' keys, written into a file: on top of what the ONNX file holds.
-        try:
-            props = read_onnx_props(source)
-        except Exception as exc:
-            raise BarError(f"{source} is not a readable ONNX file: {exc}") from None
-        for key, value in data.items():
-            if isinstance(value, list) and "joint_names" in data and key != "dof_names":
-                value = ",".join(str(v) for v in value)  # mjlab writes CSV
-            props[str(key)] = value if isinstance(value, str) else json.dumps(value)
-        reading = read_props(props)
-    if not reading.ok:
-        raise BarError(f"{path} ({reading.source or 'unrecognised'}): "
-                       + "; ".join(reading.problems))
-    for note in reading.notes:
+    converted = metadata_from_file(path, source, joints)
+    for note in converted.notes:
         print(f"note: {note}")
-    return reading.metadata, reading.source
+    return converted.metadata, converted.kind
 
 
 def run_attach(args: argparse.Namespace) -> int:
