@@ -247,7 +247,7 @@ def _robot_joints(config: str | None) -> tuple[list[str] | None, Any]:
 
 def _metadata_from_file(path: Path, source: Path, joints: list[str] | None) -> Any:
     """PolicyMetadata from META (bar's YAML, unitree deploy.yaml, holosoma/mjlab keys)."""
-    from bar.policy.convert import metadata_from_file
+    from bar.config.policy_metadata import metadata_from_file
 
     converted = metadata_from_file(path, source, joints)
     for note in converted.notes:

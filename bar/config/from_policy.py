@@ -81,7 +81,7 @@ def read_policy(policy: Path, joints: list[str], metadata: Path | None) -> tuple
     Conversion is needed when the metadata is not in the file (``metadata`` given, or a
     ``deploy.yaml`` beside it that indexes the robot's joints).
     """
-    from bar.policy.convert import metadata_from_file
+    from bar.config.policy_metadata import metadata_from_file
     from bar.policy.deploy_yaml import SOURCE as DEPLOY_SOURCE
     from bar.policy.readers import read_metadata
 

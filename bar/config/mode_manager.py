@@ -9,13 +9,18 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from bar.spec import StrictSpec
 
 DEFAULT_CHART = "../statecharts/mode_manager.yaml"
 Button = Annotated[int, Field(ge=0, le=255)]
 """A gamepad button index."""
+VelocityKey = Literal["lin_vel_x", "lin_vel_y", "ang_vel_z"]
+"""The velocity command's components, in order, as IsaacLab/mjlab name their ranges."""
+Range = Annotated[list[Annotated[float, Field(ge=-10, le=10)]],
+                  Field(min_length=2, max_length=2)]
+"""[low, high] of one velocity component (m/s or rad/s)."""
 
 
 class JoyBindings(StrictSpec):
@@ -42,6 +47,33 @@ class JoyBindings(StrictSpec):
     on_lost: Literal["damp", "none"] = Field(
         default="damp", description="bar: what a lost pad means (after one was seen)."
     )
+    velocity_axes: list[Annotated[int, Field(ge=-1, le=63)]] = Field(
+        default=[1, 0, 3], min_length=3, max_length=3,
+        description="bar: the axes giving [vx, vy, yaw_rate] (left stick up, left stick "
+                    "left, right stick left); -1: that component is not on the pad.",
+    )
+    velocity_signs: list[Literal[-1, 1]] = Field(
+        default=[1, 1, 1], min_length=3, max_length=3,
+        description="bar: -1 flips an axis (Joy axes are positive left and up).",
+    )
+    velocity_deadzone: float = Field(
+        default=0.1, ge=0, le=0.9,
+        description="bar: |axis| below this reads 0; above, the rest is rescaled to [0, 1].",
+    )
+    velocity_ranges: dict[VelocityKey, Range] | None = Field(
+        default=None,
+        description="bar: [low, high] of lin_vel_x (m/s), lin_vel_y (m/s), ang_vel_z "
+                    "(rad/s): full stick and the clamp of every command; none: the "
+                    "policy's command_ranges.",
+    )
+
+    @field_validator("velocity_ranges")
+    @classmethod
+    def _ranges_ordered(cls, ranges: dict[str, list[float]] | None) -> Any:
+        for key, (low, high) in (ranges or {}).items():
+            if low > high:
+                raise ValueError(f"{key} [{low}, {high}] must have low <= high")
+        return ranges
 
     def singles(self) -> dict[str, int]:
         """Single-button bindings by intent."""

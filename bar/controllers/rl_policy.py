@@ -27,9 +27,10 @@ from pydantic import Field
 from bar.control import DAMPING, POSITION, STIFFNESS, VELOCITY, ControllerKind, ReturnType
 from bar.controllers.mode_controller import ModeController
 from bar.controllers.params import ControllerParams
-from bar.msgs import Imu
+from bar.msgs import Imu, Twist
 from bar.policy import ConstantHoldPolicy, Policy
 from bar.policy.base_state import BaseState, base_state_source, missing_base_state
+from bar.policy.command import VELOCITY_COMMAND_TOPIC, command_of
 from bar.policy.errors import PolicyError
 from bar.policy.inputs import PolicyInputsSpec
 from bar.transport import RealtimeBuffer, reliable
@@ -65,6 +66,11 @@ class RLPolicyParams(ControllerParams):
         default=None,
         description="bar: the state estimator's BaseState topic, for base_linear_velocity; "
                     "none: the simulator's (/sim/base_state).",
+    )
+    velocity_command_topic: str = Field(
+        default=VELOCITY_COMMAND_TOPIC,
+        description="bar: where the velocity command (Twist) comes from; once one arrived it "
+                    "replaces inputs.velocity_command.",
     )
     policy: str | None = Field(
         default=None, description="bar: the ONNX policy file, relative to the robot file."
@@ -170,6 +176,9 @@ class RLPolicyController(ModeController):
         self.imu: RealtimeBuffer[Imu] = RealtimeBuffer()
         self._imu_sub = self.context.bus.subscribe(p.imu_topic, self.imu.write, reliable(1))
         self.base_state: RealtimeBuffer[BaseState] = RealtimeBuffer()
+        self.velocity_command: RealtimeBuffer[Twist] = RealtimeBuffer()
+        self._command_sub = self.context.bus.subscribe(
+            p.velocity_command_topic, self.velocity_command.write, reliable(1))
         self._base_sub = None
         if self.engine is not None and self.engine.needs_base_velocity:
             self._base_sub = self.context.bus.subscribe(
@@ -226,6 +235,7 @@ class RLPolicyController(ModeController):
 
     def on_cleanup(self) -> ReturnType:
         self._imu_sub.close()
+        self._command_sub.close()
         if self._base_sub is not None:
             self._base_sub.close()
         return ReturnType.OK
@@ -251,6 +261,9 @@ class RLPolicyController(ModeController):
                 frame = engine.frame
                 frame.orientation[:] = imu.orientation
                 frame.angular_velocity[:] = imu.angular_velocity
+            command = self.velocity_command.read()
+            if command is not None:
+                command_of(command, engine.frame.velocity_command)
             if engine.needs_base_velocity:
                 base = self.base_state.read()
                 if base is not None:

@@ -38,6 +38,7 @@ from bar.control import ControllerManager, FallbackEvent, Strictness, SwitchResu
 from bar.modes.joy import JoyDecoder
 from bar.modes.machine import ModeChart, Outcome
 from bar.modes.spec import FALLBACK, SAFETY_FAULT, Chart, Intent
+from bar.modes.velocity import VelocityCommander, resolve_ranges
 from bar.msgs import ControlMode, Header, Joy, SafetyStatus, StandbyState
 from bar.transport import Bus, latched, reliable
 
@@ -104,6 +105,7 @@ class ModeManager:
         bus: Bus,
         now: Callable[[], float],
         soft_states: Sequence[str] = (),
+        velocity_ranges: np.ndarray | None = None,
     ) -> None:
         self.params = params
         self.manager = manager
@@ -112,6 +114,11 @@ class ModeManager:
         self.chart = ModeChart(chart, self._switch_to)
         self.soft_states = set(soft_states)
         self.joy = JoyDecoder(params.joy)
+        self.velocity = VelocityCommander(
+            params.joy,
+            resolve_ranges(params.joy.velocity_ranges, None) if velocity_ranges is None
+            else velocity_ranges, bus, now)
+        """The base velocity command (:mod:`bar.modes.velocity`): zero on every transition."""
         self.transitions: list[TransitionRecord] = []
         self.refusals: list[tuple[float, str, str]] = []
         self.last_refused_intent = ""
@@ -179,6 +186,8 @@ class ModeManager:
     def on_safety(self, status: SafetyStatus) -> None:
         """Called every control tick with the safety monitor's status."""
         self._safety_ok = status.ok
+        if not status.ok:
+            self.velocity.zero()
         if status.ok or self.chart.state in self.soft_states or self.chart.is_terminated:
             return
         outcome = self._send(SAFETY_FAULT, f"safety: {status.message}")
@@ -221,12 +230,14 @@ class ModeManager:
         for msg in self._joy_sub.take():
             self._on_joy(msg, time)
         self._check_joy_lost(time)
+        self.velocity.take_requests(apply=self._safety_ok)
         if self._pending:
             with self._pending_lock:
                 pending, self._pending = self._pending, []
             for intent, future in pending:
                 future.set_result(self._intent(intent, "trigger"))
         self._publish_mode(time)
+        self.velocity.publish()
 
     def _check_joy_lost(self, time: float) -> None:
         bindings = self.params.joy
@@ -235,6 +246,7 @@ class ModeManager:
         if time - self._last_joy > bindings.lost_timeout_s:
             self.joy_lost = True
             self.joy.reset()
+            self.velocity.zero()
             log.warning("gamepad lost: no /joy for %.2f s", time - self._last_joy)
             if bindings.on_lost == "damp":
                 self._intent("damp", "gamepad lost")
@@ -254,6 +266,8 @@ class ModeManager:
             self._warned_short_joy = True
         for intent in self.joy.update(msg.buttons):
             self._intent(intent, "joy")
+        if self._safety_ok and not self.chart.is_terminated:
+            self.velocity.on_joy(msg.axes)
 
     # --------------------------------------------------------------- handling
     def _intent(self, intent: str, cause: str) -> TriggerResult:
@@ -283,6 +297,7 @@ class ModeManager:
         self.transitions.append(TransitionRecord(t, outcome.source, outcome.target,
                                                  outcome.event, cause))
         self._entered_at = t
+        self.velocity.zero()  # every state starts standing still (see bar.modes.velocity)
         # Telemetry goes out at tick_rate_hz, and at once on a transition: a remote policy
         # runner starts its episode when it sees its controller become active.
         self._publish_mode(t)

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from bar.control.limits import JointLimits
 from bar.policy.checks import robot_problems, tick_problem
+from bar.policy.command import VELOCITY_COMMAND_TOPIC
 from bar.policy.engine import joint_map
 from bar.policy.errors import PolicyError
 from bar.policy.readers import MetadataReading
@@ -40,6 +41,7 @@ class RunnerTarget:
     joint_state_topic: str = "/lite/joint_states"
     imu_topic: str = "/imu/data"
     control_mode_topic: str = CONTROL_MODE_TOPIC
+    velocity_command_topic: str = VELOCITY_COMMAND_TOPIC
 
     @property
     def command_topic(self) -> str:
@@ -48,7 +50,8 @@ class RunnerTarget:
 
     def topics_in(self) -> list[str]:
         """Topics every runner reads (what a bridge must bring in)."""
-        return [self.joint_state_topic, self.imu_topic, self.control_mode_topic]
+        return [self.joint_state_topic, self.imu_topic, self.control_mode_topic,
+                self.velocity_command_topic]
 
 
 def target_problems(target: RunnerTarget, policy: Path,

@@ -8,7 +8,10 @@ since start in ``bar run``). Actions:
 * ``joy:B[+B...]`` — press those gamepad buttons (indices) for 0.1 s, e.g. ``joy:4+0``;
 * ``fault:KIND`` — inject a safety fault (``tilt``, ``position_limit``, ``motor_fault``, or
   any word) until ``clear[:KIND]``;
-* ``release`` — let go of the simulated support of a floating base (``hardware.support``).
+* ``release`` — let go of the simulated support of a floating base (``hardware.support``);
+* ``cmd_vel:VX:VY:WZ`` — request the base velocity [vx (m/s), vy (m/s), yaw rate (rad/s)]
+  on ``/cmd_vel``, as ``bar mode cmd_vel`` would (clamped and gated by the mode manager:
+  zero again after the next transition).
 
 The runner also applies the support's rule: with ``hardware.support.release_on_states``,
 the support is released on the first tick the statechart is in one of those states (or
@@ -18,12 +21,14 @@ inside one of them, for a compound state).
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
 from bar.errors import BarError
 from bar.modes.spec import Intent
 from bar.msgs import Header, Joy
+from bar.policy.command import CMD_VEL_TOPIC, twist
 from bar.runtime.stack import Stack
 
 log = logging.getLogger(__name__)
@@ -45,12 +50,15 @@ class ScriptEvent:
     """``intent``, ``joy``, ``fault``, ``clear`` or ``release``."""
     arg: str = ""
     buttons: tuple[int, ...] = ()
+    velocity: tuple[float, float, float] | None = None
 
     def __str__(self) -> str:
         if self.action == "intent":
             return f"{self.t:g}:{self.arg}"
         if self.action == "joy":
             return f"{self.t:g}:joy:{'+'.join(map(str, self.buttons))}"
+        if self.action == "cmd_vel" and self.velocity is not None:
+            return f"{self.t:g}:cmd_vel:" + ":".join(f"{v:g}" for v in self.velocity)
         return f"{self.t:g}:{self.action}" + (f":{self.arg}" if self.arg else "")
 
 
@@ -88,12 +96,27 @@ def parse_script(text: str) -> list[ScriptEvent]:
             events.append(ScriptEvent(t, "clear", arg))
         elif kind == "release" and not arg:
             events.append(ScriptEvent(t, "release"))
+        elif kind == "cmd_vel":
+            events.append(ScriptEvent(t, "cmd_vel", velocity=_velocity(raw, arg)))
         else:
             raise ScriptError(
                 f"script entry {raw!r}: unknown action {rest!r}; use an intent "
-                f"({', '.join(INTENTS)}), joy:B+B, fault:KIND, clear[:KIND] or release"
+                f"({', '.join(INTENTS)}), joy:B+B, fault:KIND, clear[:KIND], release or "
+                "cmd_vel:VX:VY:WZ"
             )
     return sorted(events, key=lambda e: e.t)
+
+
+def _velocity(raw: str, arg: str) -> tuple[float, float, float]:
+    parts = arg.split(":")
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        values = []
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise ScriptError(f"script entry {raw!r}: cmd_vel needs three numbers, "
+                          "cmd_vel:VX:VY:WZ (m/s, m/s, rad/s), e.g. 5.0:cmd_vel:0.5:0:0")
+    return values[0], values[1], values[2]
 
 
 @dataclass
@@ -119,6 +142,7 @@ class ScriptRunner:
     def __post_init__(self) -> None:
         bus = self.stack.bus
         self._joy = bus.publisher("/joy")
+        self._cmd_vel = bus.publisher(CMD_VEL_TOPIC)
         self._release_states = release_states(self.stack)
 
     @property
@@ -156,6 +180,9 @@ class ScriptRunner:
             return f"fault {event.arg} injected"
         if event.action == "release":
             return _hardware_release(stack.hardware, t, "script")
+        if event.action == "cmd_vel" and event.velocity is not None:
+            self._cmd_vel.publish(twist(*event.velocity, stamp=t))
+            return "cmd_vel " + " ".join(f"{v:g}" for v in event.velocity) + " requested"
         stack.safety.clear_injected(event.arg or None)
         return f"cleared {event.arg or 'all injected faults'}"
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from bar.config import LoadedConfig
+from bar.config.velocity import velocity_ranges
 from bar.control import (
     ControllerKind,
     ControllerManager,
@@ -93,7 +94,8 @@ def build_stack(
                              registry or default_registry())
     soft = soft_states(chart, kinds)
     mode_manager = ModeManager(
-        loaded.config.mode_manager, chart, manager, bus, clock.now, soft_states=sorted(soft)
+        loaded.config.mode_manager, chart, manager, bus, clock.now, soft_states=sorted(soft),
+        velocity_ranges=velocity_ranges(loaded),
     )
     safety = SafetyMonitor(loaded.config.safety, loaded.robot.joint_limits(), bus)
     error_controller = chart.controller_of(chart.spec.error_state)

@@ -64,6 +64,7 @@ from bar.msgs import (
     MITCommand,
     SafetyStatus,
     StandbyState,
+    Twist,
 )
 
 MAGIC = b"BAR"
@@ -315,6 +316,16 @@ def _r_reply(r: _Reader) -> Reply:
     return Reply(r.flag(), r.text())
 
 
+def _w_twist(m: Twist, w: _Writer) -> None:
+    w.header(m.header)
+    w.array(m.linear)
+    w.array(m.angular)
+
+
+def _r_twist(r: _Reader) -> Twist:
+    return Twist(r.header(), r.array(), r.array())
+
+
 _TYPES: list[tuple[int, type, Callable[[Any, _Writer], None], Callable[[_Reader], Any]]] = [
     (1, JointState, _w_joint_state, _r_joint_state),
     (2, Imu, _w_imu, _r_imu),
@@ -323,6 +334,7 @@ _TYPES: list[tuple[int, type, Callable[[Any, _Writer], None], Callable[[_Reader]
     (5, StandbyState, _w_standby, _r_standby),
     (6, SafetyStatus, _w_safety, _r_safety),
     (7, ControlMode, _w_mode, _r_mode),
+    (8, Twist, _w_twist, _r_twist),
 ]
 REPLY_TYPE = 100
 _BY_CLASS = {cls: (tid, w) for tid, cls, w, _ in _TYPES}
@@ -357,6 +369,7 @@ MAX_PAYLOAD_BYTES: dict[str, int] = {
     "StandbyState": 1024,
     "SafetyStatus": 1 << 16,
     "ControlMode": 4096,
+    "Twist": 1024,
 }
 """Largest payload a bridge accepts per message type, by default (bytes).
 

@@ -36,9 +36,10 @@ STACK_PUBLISHES = (
     "/control_mode",
     "/safety_status",
     "/standby_controller/state",
+    "/velocity_command",
 )
 """Topics the stack sends to Zenoh by default."""
-STACK_SUBSCRIBES = ("/remote_policy_controller/command", "/joy")
+STACK_SUBSCRIBES = ("/remote_policy_controller/command", "/joy", "/cmd_vel")
 """Topics the stack takes from Zenoh by default."""
 _ENDPOINT = re.compile(r"^[a-z0-9]+/\S+$")
 _PORT = re.compile(r":(\d+)$")

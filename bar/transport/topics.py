@@ -22,6 +22,8 @@ KNOWN_TOPIC_TYPES: dict[str, str] = {
     "/standby_controller/state": "StandbyState",
     "/safety_status": "SafetyStatus",
     "/control_mode": "ControlMode",
+    "/cmd_vel": "Twist",
+    "/velocity_command": "Twist",
 }
 """Topic → message type name, for the topics bar's own nodes publish and read."""
 

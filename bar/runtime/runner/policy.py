@@ -48,8 +48,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bar.msgs import ControlMode, Header, Imu, JointState, MITCommand
+from bar.msgs import ControlMode, Header, Imu, JointState, MITCommand, Twist
 from bar.policy.checks import policy_step, policy_ticks
+from bar.policy.command import command_of
 from bar.policy.engine import PolicyEngine, load_metadata
 from bar.policy.errors import PolicyError
 from bar.policy.inputs import build_providers
@@ -129,11 +130,14 @@ class PolicyRunner(RunnerInterface):
         self._zeros = np.zeros(len(self.joints))
         self._last_report: dict[str, float] = {}
         self.imu: RealtimeBuffer[Imu] = RealtimeBuffer()
+        self.velocity_command: RealtimeBuffer[Twist] = RealtimeBuffer()
         self._pub = bus.publisher(self.command_topic, reliable(4))
         self._subs = [
             bus.subscribe(target.joint_state_topic, self.on_joint_state, reliable(10)),
             bus.subscribe(target.imu_topic, self.imu.write, reliable(1)),
             bus.subscribe(target.control_mode_topic, self.on_control_mode, reliable(1)),
+            bus.subscribe(target.velocity_command_topic, self.velocity_command.write,
+                          reliable(1)),
         ]
 
     # ------------------------------------------------------------------- inputs
@@ -217,6 +221,9 @@ class PolicyRunner(RunnerInterface):
             engine.reset()
             self.stats.episodes += 1
             self.on_episode_start(stamp)
+        command = self.velocity_command.read()
+        if command is not None:
+            command_of(command, engine.frame.velocity_command)
         engine.set_state(q, dq)
         t = stamp - self._episode_start
         target = engine.step(t)
