@@ -22,7 +22,8 @@ from pathlib import Path
 BAR = Path(__file__).resolve().parents[2] / "bar"
 
 LAYERS: list[set[str]] = [
-    {"errors", "msgs", "spec", "files"},  # base modules at bar/ top level: no bar imports of their own
+    # base modules at bar/ top level: no bar imports of their own
+    {"errors", "msgs", "spec", "files"},
     {"transport"},
     {"control"},
     {"policy"},  # a library: no config, no controller, no runner (runners are runtime)
