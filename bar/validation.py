@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from bar.config import LoadedConfig, check_file, load_yaml
-from bar.config.checks import Checker, claims_commands
+from bar.config.checks import Checker, check_support_release_states, claims_commands
 from bar.config.mode_manager import ModeManagerParams
 from bar.controllers import default_registry
 from bar.errors import ConfigError, Problem
@@ -165,6 +165,9 @@ def validate_path(path: str | Path) -> Report:
             report.problems += exc.problems
         return report
     report.problems += check_chart(report.chart, controller_facts(loaded))
+    checker = Checker(loaded.positions)
+    check_support_release_states(checker, loaded.config.hardware, report.chart.states)
+    report.problems += checker.problems
     if report.problems:
         report.loaded = None
     return report

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import difflib
 import math
+from collections.abc import Collection
 from typing import Any
 
 from pydantic import ValidationError
@@ -309,3 +310,17 @@ def startup_controllers(
     if DEFAULT_STARTUP in cm.controllers:
         out.append(DEFAULT_STARTUP)
     return out
+
+
+def check_support_release_states(
+    checker: Checker, hardware: Any, states: Collection[str]
+) -> None:
+    """``hardware.support.release_on_states`` names states the statechart has."""
+    support = getattr(hardware, "support", None)
+    named = getattr(support, "release_on_states", None) or []
+    known = sorted(states)
+    for i, state in enumerate(named):
+        if state not in states:
+            checker.add(("hardware", "support", "release_on_states", i),
+                        f"{state!r} is not a state of the statechart{_closest(state, known)} "
+                        f"(its states: {', '.join(known)})")
