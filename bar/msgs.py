@@ -99,6 +99,7 @@ class FaultKind(StrEnum):
     STALE_STATE = "stale_state"
     NON_FINITE = "non_finite"
     MOTOR_FAULT = "motor_fault"
+    FALL = "fall"
     INJECTED = "injected"
 
 

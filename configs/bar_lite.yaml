@@ -34,6 +34,10 @@ hardware:
   type: mujoco
   model: models/bar_lite.xml   # relative to this file
   base: fixed                  # on its stand; `floating` adds a free joint to the pelvis
+  # A simulated gantry for the floating variant: holds the pelvis where it starts until a
+  # script entry (T:release) or a state in release_on_states lets go. On the stand (fixed)
+  # there is nothing to hold and it is ignored.
+  support: {type: weld, release_on_states: []}
 
 controller_manager:
   update_rate: 500

@@ -8,6 +8,7 @@ floor to stand on; then it validates the files it wrote, as ``bar validate`` wou
 from __future__ import annotations
 
 import argparse
+import logging
 from pathlib import Path
 
 from bar.config.from_mjcf import inspect_model, write_robot_files
@@ -61,10 +62,25 @@ def run(args: argparse.Namespace) -> int:
               "it:")
         for line in info.clamped:
             print(f"  {line}")
+    actuated = sum(j.gains_from == "actuator" for j in info.joints)
+    print(f"gains: {actuated} joint(s) from the model's position actuators, "
+          f"{len(info.joints) - actuated} from their inertia")
+    if info.imu:
+        print(f"IMU: {info.imu}")
+    if info.euler:
+        print("integrator: implicitfast instead of the model's Euler (hardware.integrator), "
+              "which would integrate the MIT damping explicitly and shake light joints")
     base = args.base if args.base != "auto" else ("floating" if info.floating else "fixed")
     if base == "floating" and not info.has_floor:
         print(_floor_warning(model))
-    report = validate_path(robot)
+    # The clamped joints were listed above; the hardware's own warning would repeat them.
+    hardware_log = logging.getLogger("bar.hardware.mujoco")
+    level = hardware_log.level
+    hardware_log.setLevel(logging.ERROR)
+    try:
+        report = validate_path(robot)
+    finally:
+        hardware_log.setLevel(level)
     for problem in report.problems:
         print(problem)
     if report.problems:

@@ -133,8 +133,8 @@ def format_summary(summary: SessionSummary) -> str:
             lines.append(f"  lockstep: waited {ls['waits']}× for the runner "
                          f"({ls['wall_waiting_s']:.3f} s of wall time), {ls['timeouts']} "
                          "timeouts")
-    if summary.extra.get("base"):
-        lines.append(format_base(summary.extra["base"]))
+    if summary.base:
+        lines.append(format_base(summary.base))
     lines.append(f"control overruns: {summary.control_overruns}")
     pacing = summary.extra.get("pacing")
     if pacing:
@@ -203,7 +203,7 @@ def run(args: argparse.Namespace) -> int:
         summary.extra["remote_runner"] = remote_runner.summary(loop)
     base_summary = getattr(hardware, "base_summary", None)
     if base_summary is not None and (base := base_summary()) is not None:
-        summary.extra["base"] = base
+        summary.base = base
     if not args.quiet:
         sys.stderr.write("\n")
     print(format_summary(summary))
@@ -219,7 +219,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"summary: {args.summary}")
     if args.plot and record_path:
         plot_recording(record_path, args.plot,
-                       markers=release_markers(summary.extra.get("base")))
+                       markers=release_markers(summary.base))
         print(f"plot: {args.plot}")
     if temp_dir is not None:
         temp_dir.cleanup()

@@ -24,12 +24,19 @@ import os
 import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
+from xml.etree import ElementTree
 
 import mujoco
 
-from bar.hardware.mujoco_model import ACTUATED_JOINTS, compile_spec, load_spec
+from bar.hardware.mujoco_imu import find_imu
+from bar.hardware.mujoco_model import ACTUATED_JOINTS, compile_spec, load_spec, root_body
 
 SHIPPED_CHART = Path(__file__).resolve().parents[2] / "statecharts" / "mode_manager.yaml"
+STIFFNESS_LIMIT = 500.0
+"""N m/rad: the K_p range every MIT-mode motor preset of bar encodes (AK, DM, Mini Cheetah),
+and bar's default ``robot.stiffness_limit``."""
+DAMPING_LIMIT = 50.0
+"""N m s/rad: bar's default ``robot.damping_limit``."""
 STANDING_KEYFRAMES = ("home", "stand", "standing")
 """Keyframe names taken as the standing pose, in this order (case-insensitive)."""
 
@@ -46,6 +53,10 @@ class JointInfo:
     reference: float
     stiffness: float
     damping: float
+    gains_from: str = "inertia"
+    """``actuator`` (the model's position actuator's kp, kv) or ``inertia``."""
+    velocity_from: str = "default"
+    """``urdf`` (the URDF's ``<limit velocity>``) or ``default``."""
 
 
 @dataclass
@@ -62,6 +73,10 @@ class ModelInfo:
     """Joints whose pose in the keyframe (or qpos0) was outside their range."""
     has_floor: bool = True
     """Whether there is any geometry outside the robot (a floor to stand on)."""
+    euler: bool = False
+    """The model integrates with Euler: bar init switches it to implicitfast."""
+    imu: str = ""
+    """Which of the model's sensors are the IMU (for bar init's report)."""
 
 
 def choose_keyframe(model: mujoco.MjModel, wanted: str | None, path: Path) -> str | None:
@@ -115,11 +130,53 @@ def _efforts(model: mujoco.MjModel, default: float) -> dict[int, float]:
     return {j: out.get(j, default) for j in range(model.njnt)}
 
 
+def _actuator_gains(model: mujoco.MjModel) -> dict[int, tuple[float, float]]:
+    """K_p, K_d at the joint of each joint's position actuator (a servo: gain = −bias₁ > 0).
+
+    An actuator on a joint with gear g applies g·(gain·ctrl + bias₁·g·q + bias₂·g·dq), so at
+    the joint K_p = −bias₁·g² and K_d = −bias₂·g² (MuJoCo resolves ``dampratio`` into bias₂).
+    """
+    out: dict[int, tuple[float, float]] = {}
+    for a in range(model.nu):
+        if (int(model.actuator_trntype[a]) != int(mujoco.mjtTrn.mjTRN_JOINT)
+                or int(model.actuator_gaintype[a]) != int(mujoco.mjtGain.mjGAIN_FIXED)
+                or int(model.actuator_biastype[a]) != int(mujoco.mjtBias.mjBIAS_AFFINE)):
+            continue
+        gain, bias_q, bias_v = (float(model.actuator_gainprm[a, 0]),
+                                float(model.actuator_biasprm[a, 1]),
+                                float(model.actuator_biasprm[a, 2]))
+        if gain <= 0 or not math.isclose(-bias_q, gain, rel_tol=1e-6) or bias_v > 0:
+            continue
+        g2 = float(model.actuator_gear[a, 0]) ** 2
+        out[int(model.actuator_trnid[a, 0])] = (gain * g2, -bias_v * g2)
+    return out
+
+
+def urdf_velocity_limits(path: Path) -> dict[str, float]:
+    """The URDF's ``<limit velocity>`` per joint (MuJoCo's URDF reader drops them)."""
+    if path.suffix.lower() != ".urdf":
+        return {}
+    try:
+        root = ElementTree.parse(path).getroot()
+    except (ElementTree.ParseError, OSError):
+        return {}  # MuJoCo has read it already; a file it could read but this cannot: none
+    out: dict[str, float] = {}
+    for joint in root.iter("joint"):
+        limit = joint.find("limit")
+        try:
+            velocity = float(limit.get("velocity", "0")) if limit is not None else 0.0
+        except ValueError:
+            continue
+        if velocity > 0 and joint.get("name"):
+            out[str(joint.get("name"))] = velocity
+    return out
+
+
 def inspect_model(
     path: Path,
     default_effort: float = 100.0,
     default_velocity: float = 20.0,
-    stance_hz: float = 4.0,
+    stance_hz: float = 10.0,
     keyframe: str | None = None,
 ) -> ModelInfo:
     """The joints of ``path``, its base, timestep, standing keyframe and floor."""
@@ -129,6 +186,8 @@ def inspect_model(
     pose = model.key(key).qpos if key is not None else model.qpos0
     clamped: list[str] = []
     efforts = _efforts(model, default_effort)
+    servo_gains = _actuator_gains(model)
+    urdf_velocities = urdf_velocity_limits(path)
     free = int(mujoco.mjtJoint.mjJNT_FREE)
     floating = any(int(model.jnt_type[j]) == free for j in range(model.njnt))
     dt = float(model.opt.timestep)
@@ -148,19 +207,28 @@ def inspect_model(
         inertia = max(inertia, 1e-6)
         omega = min(2 * math.pi * stance_hz, omega_cap)
         effort = efforts[j]
-        kp = min(inertia * omega * omega, 2.0 * effort)
-        kd = 2.0 * math.sqrt(kp * inertia)
+        if j in servo_gains:  # the model's own servo, as its authors tuned it
+            kp, kd = servo_gains[j]
+            if kd <= 0:  # a servo with no kv relies on the joint's damping: damp it critically
+                kd = 2.0 * math.sqrt(kp * inertia)
+        else:
+            kp = min(inertia * omega * omega, 2.0 * effort)
+            kd = 2.0 * math.sqrt(kp * inertia)
         start = float(pose[int(model.jnt_qposadr[j])])
         margin = 0.02 * (upper - lower)
         ref = min(max(start, lower + margin), upper - margin)
         name = model.joint(j).name or f"joint_{j}"
+        velocity = urdf_velocities.get(name, default_velocity if hinge else default_velocity / 10)
         if not lower <= start <= upper:
             clamped.append(f"{name} {start:.4g} outside [{lower:.4g}, {upper:.4g}] → {ref:.4g}")
-        joints.append(JointInfo(name, lower, upper, effort,
-                                default_velocity if hinge else default_velocity / 10,
-                                ref, kp, kd))
+        joints.append(JointInfo(name, lower, upper, effort, velocity, ref, kp, kd,
+                                "actuator" if j in servo_gains else "inertia",
+                                "urdf" if name in urdf_velocities else "default"))
     keys = [model.key(k).name for k in range(model.nkey)]
-    return ModelInfo(joints, floating, dt, key, keys, clamped, _has_floor(model))
+    euler = int(model.opt.integrator) == int(mujoco.mjtIntegrator.mjINT_EULER)
+    base = root_body(spec, None)
+    imu = find_imu(model, model.body(base.name).id).describe() if base.name else ""
+    return ModelInfo(joints, floating, dt, key, keys, clamped, _has_floor(model), euler, imu)
 
 
 def _round(x: float, digits: int = 4) -> float:
@@ -209,12 +277,17 @@ def robot_yaml(
     chart = out.with_name(f"{out.stem}_statechart.yaml")
     lines = [
         f"# {name}: generated by `bar init --from-mjcf {model_path.name}`.",
-        "# Review limits and gains before a real robot moves. Gains come from each joint's",
-        "# inertia (critically damped, stable at the model's timestep); see docs/sim.md.",
+        "# Review limits and gains before a real robot moves. Gains come from the model's",
+        f"# position actuators ({sum(j.gains_from == 'actuator' for j in joints)} joints) or "
+        f"each joint's inertia ({sum(j.gains_from == 'inertia' for j in joints)});",
+        "# velocity limits from the URDF, else 20 rad/s; see docs/sim.md and docs/hardware.md.",
         "robot:",
         f"  name: {name}",
-        f"  stiffness_limit: {_round(max(kp) * 1.5 + 1.0):g}",
-        f"  damping_limit: {_round(max(kd) * 1.5 + 1.0):g}",
+        "  # The MIT-mode command range of bar's motor presets (kp 0-500), or the model's",
+        "  # own servo gains where higher; set your motors' real ranges here.",
+        # Compared with the gains as written (rounded), not as computed.
+        f"  stiffness_limit: {max([STIFFNESS_LIMIT, *map(_round, kp)]):g}",
+        f"  damping_limit: {max([DAMPING_LIMIT, *map(_round, kd)]):g}",
         "  joints:",
     ]
     for j in joints:
@@ -232,6 +305,9 @@ def robot_yaml(
     ]
     if info.keyframe is not None:
         lines.append(f"  keyframe: {info.keyframe}  # the initial state and the standby pose")
+    if info.euler:
+        lines.append("  integrator: implicitfast  # the model's Euler integrates the MIT damping "
+                     "explicitly")
     if base == "floating":
         lines += [
             "  # A simulated gantry: holds the base at its start until released by a script",

@@ -36,7 +36,8 @@ from bar.control.interfaces import DAMPING, EFFORT, POSITION, STIFFNESS, VELOCIT
 from bar.control.limits import JointLimits
 from bar.errors import HardwareError
 from bar.hardware.base import HardwareState
-from bar.hardware.mujoco_base import BaseWatch
+from bar.hardware.mujoco_base import FELL_FRACTION, BaseWatch
+from bar.hardware.mujoco_imu import find_imu
 from bar.hardware.mujoco_model import ModelError, load_model
 
 log = logging.getLogger(__name__)
@@ -80,11 +81,27 @@ class MujocoHardwareSpec(BaseModel):
     )
     keyframe: str | None = Field(default=None, description="Initial state from this keyframe.")
     support: SupportSpec | None = Field(
-        default=None, description="Hold the floating base until released; null = none."
+        default=None,
+        description="Hold a floating base until released; null = none; ignored on a fixed base.",
     )
-    imu_orientation_sensor: str = "imu_quat"
-    imu_gyro_sensor: str = "imu_gyro"
-    imu_accelerometer_sensor: str = "imu_acc"
+    fall_height_fraction: float = Field(
+        default=FELL_FRACTION, gt=0, lt=1,
+        description="A floating base lower than this fraction of its standing height fell.",
+    )
+    integrator: Literal["Euler", "implicit", "implicitfast", "RK4"] | None = Field(
+        default=None,
+        description="MuJoCo's integrator; default: the model's (bar init writes implicitfast "
+                    "for a model on Euler, which integrates the MIT damping explicitly).",
+    )
+    imu_orientation_sensor: str | None = Field(
+        default=None, description="framequat sensor; default: found in the model (below)."
+    )
+    imu_gyro_sensor: str | None = Field(
+        default=None, description="gyro sensor; default: found in the model."
+    )
+    imu_accelerometer_sensor: str | None = Field(
+        default=None, description="accelerometer sensor; default: found in the model."
+    )
 
     def model_path(self, base_dir: Path) -> Path:
         """The MJCF file."""
@@ -130,8 +147,11 @@ class MujocoHardware:
     ) -> None:
         self.spec = spec
         self.path = spec.model_path(base_dir)
+        # A support on a fixed base has nothing to hold: the robot file can switch base with
+        # one word (bar_lite.yaml carries one for its floating variant).
         loaded = load_model(self.path, joints, spec.base, spec.base_body, spec.timestep,
-                            support=spec.support is not None)
+                            support=spec.support is not None and spec.base == "floating",
+                            integrator=spec.integrator)
         self.model = loaded.model
         self.data = mujoco.MjData(self.model)
         self.floating = loaded.floating
@@ -160,24 +180,21 @@ class MujocoHardware:
         self._unstable = ""
         self._instability = [self.data.warning[w] for w in INSTABILITY_WARNINGS]
         self._instability_seen = self._instability_count()
-        self._sensors = self._find_imu_sensors()
-        if self._sensors is not None:
-            # One take per tick fills a buffer the three IMU arrays of ``state`` view.
-            quat, gyro, acc = self._sensors
-            self._imu_index = np.r_[quat, gyro, acc].astype(np.intp)
-            self._imu = np.zeros(len(self._imu_index))
-            s = self.state
-            s.imu_orientation = self._imu[0:4]
-            s.imu_angular_velocity = self._imu[4:7]
-            s.imu_linear_acceleration = self._imu[7:10]
         self._body_id = self.model.body(self.base_body).id
+        self.imu = find_imu(self.model, self._body_id, spec.imu_orientation_sensor,
+                            spec.imu_gyro_sensor, spec.imu_accelerometer_sensor)
+        self._quat_index, self._gyro_index, self._acc_index = (
+            None if sensor is None else np.arange(sensor.adr, sensor.adr + sensor.dim)
+            for sensor in (self.imu.orientation, self.imu.gyro, self.imu.accelerometer)
+        )
         # Without IMU sensors the base body's pose stands in, relative to its pose at start:
         # many models' root frames are not z-up (dm_control's CMU humanoid lies on its side).
         self._base_inverse = np.zeros(4)
         mujoco.mju_negQuat(self._base_inverse, self.data.xquat[self._body_id])
         self.base: BaseWatch | None = None
         if self.floating:
-            self.base = BaseWatch(self.model, self.data, self._body_id, loaded.support_id)
+            self.base = BaseWatch(self.model, self.data, self._body_id, loaded.support_id,
+                                  spec.fall_height_fraction)
             self.base.start()
         self.viewer: object | None = None
 
@@ -201,10 +218,11 @@ class MujocoHardware:
 
     @property
     def diverged(self) -> str:
-        """Why the simulation cannot go on (unstable, or a free fall), or ``""``."""
+        """Why the simulation cannot go on (unstable, a free fall, a fall nobody expected),
+        or ``""``."""
         if self._unstable:
             return self._unstable
-        return self.base.free_fall if self.base is not None else ""
+        return self.base.unexpected_fall if self.base is not None else ""
 
     def release_support(self, t: float, by: str) -> str:
         """Let go of the floating base's support (once); what happened."""
@@ -212,21 +230,15 @@ class MujocoHardware:
             return "no support to release: the base is fixed"
         return self.base.release(t, by)
 
+    def expect_fall(self, t: float) -> str:
+        """From ``t`` on a fall of the floating base is expected (script ``T:expect_fall``)."""
+        if self.base is None:
+            return "nothing can fall: the base is fixed"
+        return self.base.expect_fall(t)
+
     def base_summary(self) -> dict[str, object] | None:
         """The run summary's ``base`` object (floating bases only)."""
         return self.base.summary() if self.base is not None else None
-
-    def _find_imu_sensors(self) -> tuple[slice, slice, slice] | None:
-        s = self.spec
-        try:
-            spans = [self.model.sensor(name) for name in
-                     (s.imu_orientation_sensor, s.imu_gyro_sensor, s.imu_accelerometer_sensor)]
-        except KeyError:
-            return None
-        quat, gyro, acc = (slice(int(x.adr[0]), int(x.adr[0]) + int(x.dim[0])) for x in spans)
-        if (quat.stop - quat.start, gyro.stop - gyro.start, acc.stop - acc.start) != (4, 3, 3):
-            return None
-        return quat, gyro, acc
 
     def _instability_count(self) -> int:
         return sum(int(w.number) for w in self._instability)
@@ -255,12 +267,16 @@ class MujocoHardware:
         d.qpos.take(self._qpos_index, out=s.position)
         d.qvel.take(self._dof_index, out=s.velocity)
         np.copyto(s.effort, d.actuator_force)
-        if self._sensors is not None:
-            d.sensordata.take(self._imu_index, out=self._imu)
+        if self._quat_index is not None:
+            d.sensordata.take(self._quat_index, out=s.imu_orientation)
         else:
             mujoco.mju_mulQuat(s.imu_orientation, self._base_inverse, d.xquat[self._body_id])
-            if self.floating:
-                s.imu_angular_velocity[:] = d.qvel[3:6]
+        if self._gyro_index is not None:
+            d.sensordata.take(self._gyro_index, out=s.imu_angular_velocity)
+        elif self.floating:
+            s.imu_angular_velocity[:] = d.qvel[3:6]
+        if self._acc_index is not None:
+            d.sensordata.take(self._acc_index, out=s.imu_linear_acceleration)
         s.last_update.fill(time)
 
     def write(self, commands: NDArray[np.float64], time: float) -> None:

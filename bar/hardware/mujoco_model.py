@@ -18,8 +18,10 @@ the base body to the world, active at start; see :mod:`bar.hardware.mujoco_suppo
 
 from __future__ import annotations
 
+import copy
+from collections import OrderedDict
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import mujoco
@@ -50,6 +52,13 @@ class LoadedModel:
 
 
 SUPPORT_NAME = "bar_support"
+INTEGRATORS = {
+    "Euler": mujoco.mjtIntegrator.mjINT_EULER,
+    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+    "RK4": mujoco.mjtIntegrator.mjINT_RK4,
+}
+"""``hardware.integrator`` values (MJCF's spelling) and MuJoCo's integrators."""
 
 
 def load_spec(path: Path) -> mujoco.MjSpec:
@@ -100,6 +109,13 @@ def root_body(spec: mujoco.MjSpec, name: str | None) -> mujoco.MjsBody:
     raise ModelError("the model has no body with joints under <worldbody>")
 
 
+_COMPILED: OrderedDict[tuple[object, ...], LoadedModel] = OrderedDict()
+CACHE_SIZE = 4
+"""Compiled models kept per process: ``bar sim`` and ``bar init`` compile the same model for
+``bar validate``'s check and again to run it; a model with meshes takes seconds (MuJoCo
+processes every mesh at each compile), a copy a fraction of that."""
+
+
 def load_model(
     path: Path,
     joints: Sequence[JointLimits],
@@ -107,8 +123,46 @@ def load_model(
     base_body: str | None = None,
     timestep: float | None = None,
     support: bool = False,
+    integrator: str | None = None,
 ) -> LoadedModel:
-    """Compile ``path`` for a robot whose joints are ``joints`` (matched by name)."""
+    """Compile ``path`` for a robot whose joints are ``joints`` (matched by name).
+
+    The result is a private copy: a model compiled for the same file (unchanged since: its
+    size and modification time) and the same arguments is copied from a small cache.
+    """
+    try:
+        stat = path.stat()
+        key: tuple[object, ...] | None = (
+            str(path.resolve()), stat.st_mtime_ns, stat.st_size,
+            tuple((j.name, j.effort_max) for j in joints), base, base_body, timestep, support,
+            integrator)
+    except OSError:
+        key = None  # load_spec says what is wrong with the path
+    if key is not None and key in _COMPILED:
+        _COMPILED.move_to_end(key)
+        return _copy(_COMPILED[key])
+    loaded = _load_model(path, joints, base, base_body, timestep, support, integrator)
+    if key is not None:
+        _COMPILED[key] = _copy(loaded)
+        while len(_COMPILED) > CACHE_SIZE:
+            _COMPILED.popitem(last=False)
+    return loaded
+
+
+def _copy(loaded: LoadedModel) -> LoadedModel:
+    return replace(loaded, model=copy.copy(loaded.model), qpos_index=loaded.qpos_index.copy(),
+                   dof_index=loaded.dof_index.copy())
+
+
+def _load_model(
+    path: Path,
+    joints: Sequence[JointLimits],
+    base: str,
+    base_body: str | None,
+    timestep: float | None,
+    support: bool,
+    integrator: str | None,
+) -> LoadedModel:
     spec = load_spec(path)
     names = model_joint_names(spec)
     wanted = [j.name for j in joints]
@@ -155,6 +209,8 @@ def load_model(
         weld.active = True
     if timestep is not None:
         spec.option.timestep = timestep
+    if integrator is not None:
+        spec.option.integrator = INTEGRATORS[integrator]
     model = compile_spec(spec, path)
     if model.nu != len(joints):  # the MIT actuators must be the only ones
         raise ModelError(f"{path}: {model.nu} actuators after replacing the model's, expected "

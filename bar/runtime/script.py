@@ -8,7 +8,9 @@ since start in ``bar run``). Actions:
 * ``joy:B[+B...]`` — press those gamepad buttons (indices) for 0.1 s, e.g. ``joy:4+0``;
 * ``fault:KIND`` — inject a safety fault (``tilt``, ``position_limit``, ``motor_fault``, or
   any word) until ``clear[:KIND]``;
-* ``release`` — let go of the simulated support of a floating base (``hardware.support``).
+* ``release`` — let go of the simulated support of a floating base (``hardware.support``);
+* ``expect_fall`` — from then on a fall of the floating base is expected: still a safety
+  fault, but it does not end the run or make it fail (``bar sim``).
 
 The runner also applies the support's rule: with ``hardware.support.release_on_states``,
 the support is released on the first tick the statechart is in one of those states (or
@@ -42,7 +44,7 @@ class ScriptEvent:
 
     t: float
     action: str
-    """``intent``, ``joy``, ``fault``, ``clear`` or ``release``."""
+    """``intent``, ``joy``, ``fault``, ``clear``, ``release`` or ``expect_fall``."""
     arg: str = ""
     buttons: tuple[int, ...] = ()
 
@@ -86,12 +88,12 @@ def parse_script(text: str) -> list[ScriptEvent]:
             events.append(ScriptEvent(t, "fault", arg))
         elif kind == "clear":
             events.append(ScriptEvent(t, "clear", arg))
-        elif kind == "release" and not arg:
-            events.append(ScriptEvent(t, "release"))
+        elif kind in ("release", "expect_fall") and not arg:
+            events.append(ScriptEvent(t, kind))
         else:
             raise ScriptError(
                 f"script entry {raw!r}: unknown action {rest!r}; use an intent "
-                f"({', '.join(INTENTS)}), joy:B+B, fault:KIND, clear[:KIND] or release"
+                f"({', '.join(INTENTS)}), joy:B+B, fault:KIND, clear[:KIND], release or expect_fall"
             )
     return sorted(events, key=lambda e: e.t)
 
@@ -156,6 +158,11 @@ class ScriptRunner:
             return f"fault {event.arg} injected"
         if event.action == "release":
             return _hardware_release(stack.hardware, t, "script")
+        if event.action == "expect_fall":
+            expect = getattr(stack.hardware, "expect_fall", None)
+            if expect is None:
+                return "refused: expect_fall needs simulated hardware with a floating base"
+            return str(expect(t))
         stack.safety.clear_injected(event.arg or None)
         return f"cleared {event.arg or 'all injected faults'}"
 

@@ -47,6 +47,8 @@ class SessionSummary:
     interrupted: bool = False
     error: str = ""
     mode_manager_failure: str = ""
+    base: dict[str, Any] | None = None
+    """What a simulated floating base did (``bar sim``; see docs/sim.md); None otherwise."""
     extra: dict[str, Any] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:

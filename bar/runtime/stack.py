@@ -89,6 +89,8 @@ def build_stack(
         loaded.config.mode_manager, chart, manager, bus, clock.now, soft_states=sorted(soft)
     )
     safety = SafetyMonitor(loaded.config.safety, loaded.robot.joint_limits(), bus)
+    if (base := getattr(hardware, "base", None)) is not None:  # a simulated floating base
+        safety.watch_base(base)
     error_controller = chart.controller_of(chart.spec.error_state)
     initial_controller = chart.controller_of(chart.spec.initial)
     soft_controllers = tuple(

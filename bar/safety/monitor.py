@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Protocol
 
 import numpy as np
 
@@ -31,6 +32,17 @@ def tilt_from_quaternion(w: float, x: float, y: float, z: float) -> float:
     # R[2,2] of the rotation = cos(tilt) = the z component of projected gravity, negated.
     cos_tilt = 1.0 - 2.0 * (x * x + y * y)
     return math.acos(max(-1.0, min(1.0, cos_tilt)))
+
+
+class WatchedBase(Protocol):
+    """A floating base the hardware follows (:class:`bar.hardware.mujoco_base.BaseWatch`)."""
+
+    max_tilt: float | None
+    fall: str
+    free_fall: str
+    height_min: float
+    fall_value: float
+    fall_limit: float
 
 
 def _keys(faults: list[Fault]) -> list[tuple[FaultKind, str]]:
@@ -68,6 +80,13 @@ class SafetyMonitor:
         self.injected: dict[str, Fault] = {}
         self.fault_count = 0
         """How many times the status went from OK to a fault."""
+        self._base: WatchedBase | None = None
+
+    def watch_base(self, base: WatchedBase) -> None:
+        """Fault while ``base`` has fallen (height or tilt) or falls freely; it judges tilt
+        by this monitor's ``max_tilt``, from its starting orientation."""
+        base.max_tilt = self.spec.max_tilt
+        self._base = base
 
     def inject(self, kind: str, joint: str = "") -> None:
         """Raise a fault on purpose until :meth:`clear_injected` (``kind``: any FaultKind value
@@ -138,6 +157,7 @@ class SafetyMonitor:
             and not self.injected
             and not (self.spec.motor_faults and s.motor_fault.any())
             and not self._tilted(s)
+            and not (self._base is not None and (self._base.fall or self._base.free_fall))
         ):
             return []
         return self._classify(time, s, commands_finite)
@@ -192,6 +212,10 @@ class SafetyMonitor:
                 tilt = tilt_from_quaternion(w, x, y, z)
                 if tilt > self.spec.max_tilt:
                     faults.append(Fault(FaultKind.TILT, "", tilt, self.spec.max_tilt))
+        base = self._base
+        if base is not None and (base.fall or base.free_fall):
+            # Once fallen, the fault stays: a robot on the floor does not get up by itself.
+            faults.append(Fault(FaultKind.FALL, "base", base.fall_value, base.fall_limit))
         if self.injected:
             faults += self.injected.values()
         return faults

@@ -52,25 +52,31 @@ class Made:
     stderr: str
 
 
-def init(model: Path, robot: Path, *extra: str) -> Made:
-    """``bar init`` that must succeed: the real command, in this process (saves a start-up)."""
+def bar(*args: str) -> Made:
+    """The real command line's ``main``, in this process (saves an interpreter start-up)."""
     from bar.cli.main import main
 
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = main(["init", "--from-mjcf", str(model), "-o", str(robot), *extra])
+        code = main(list(args))
     made = Made(code, out.getvalue(), err.getvalue())
+    assert "Traceback" not in made.stdout + made.stderr, made.stderr
+    assert "internal error" not in made.stderr, made.stderr
+    return made
+
+
+def init(model: Path, robot: Path, *extra: str) -> Made:
+    """``bar init`` that must succeed (it validates what it wrote, as bar validate does)."""
+    made = bar("init", "--from-mjcf", str(model), "-o", str(robot), *extra)
     assert made.returncode == 0, made.stdout + made.stderr
     return made
 
 
-def sim(robot: Path, script: str, *extra: str) -> tuple[subprocess.CompletedProcess[str],
-                                                         dict[str, Any]]:
-    """``bar sim`` with a script; the process and its JSON summary."""
+def sim(robot: Path, script: str, *extra: str) -> tuple[Made, dict[str, Any]]:
+    """``bar sim`` with a script; what it printed, its exit status and its JSON summary."""
     summary = robot.with_suffix(".json")
-    ran = run_bar("sim", str(robot), "--quiet", "--script", script, "--summary", str(summary),
-                  *extra)
-    assert "Traceback" not in ran.stdout + ran.stderr, ran.stderr
+    ran = bar("sim", str(robot), "--quiet", "--script", script, "--summary", str(summary),
+              *extra)
     return ran, json.loads(summary.read_text())
 
 

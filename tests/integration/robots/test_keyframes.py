@@ -6,7 +6,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-from robot_models import init, run_bar, sim, yaml_vector
+from robot_models import bar, init, yaml_vector
 
 from bar.hardware import MujocoHardware
 from bar.runtime.stack import make_hardware
@@ -43,26 +43,11 @@ def test_a_keyframe_named_on_the_command_line_is_used(menagerie: Path, tmp_path:
 def test_an_unknown_keyframe_is_refused_with_the_ones_there_are(menagerie: Path,
                                                                 tmp_path: Path) -> None:
     scene = menagerie / "unitree_g1" / "scene_mjx.xml"
-    result = run_bar("init", "--from-mjcf", str(scene), "-o", str(tmp_path / "g1.yaml"),
+    result = bar("init", "--from-mjcf", str(scene), "-o", str(tmp_path / "g1.yaml"),
                      "--keyframe", "crouch")
     assert result.returncode == 1
     assert "crouch" in result.stderr and "'home'" in result.stderr
     assert "knees_bent" in result.stderr and "Traceback" not in result.stderr
-
-
-def test_a_fixed_base_humanoid_compiles_with_its_keyframes_and_reaches_standby(
-    menagerie: Path, tmp_path: Path
-) -> None:
-    robot = tmp_path / "g1.yaml"
-    init(menagerie / "unitree_g1" / "scene.xml", robot, "--base", "fixed")
-    assert "base: fixed" in robot.read_text() and "support" not in robot.read_text()
-    checked = run_bar("validate", str(robot))
-    assert checked.returncode == 0, checked.stdout
-    ran, summary = sim(robot, "0.3:damp,0.6:load,3.8:quit")
-    assert ran.returncode == 0, ran.stdout
-    assert [t["to"] for t in summary["transitions"]] == ["damping", "standby", "finished"]
-    assert summary["standby_pose_error_rad"] < 0.1
-    assert "base" not in summary["extra"]
 
 
 def test_joints_outside_their_range_start_clamped_inside_it(mjlab_robots: Path,

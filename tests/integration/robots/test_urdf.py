@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from robot_models import init, run_bar, sim
+from robot_models import bar, init, sim
 
 LINK = ('<link name="{name}"><inertial><origin xyz="0 0 0.1"/><mass value="0.5"/>'
         '<inertia ixx="0.004" iyy="0.004" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial>'
@@ -33,9 +33,11 @@ def test_a_urdf_arm_is_initialised_validated_and_simulated(tmp_path: Path) -> No
     made = init(_urdf(tmp_path / "arm.urdf"), robot)
     text = robot.read_text()
     assert "model: arm.urdf" in text and "base: fixed" in text
-    assert "{name: elbow, position_limits: [-1.5, 1.5]" in text
+    # The URDF's velocity limit, which MuJoCo's URDF reader drops, read from the URDF itself.
+    assert "{name: elbow, position_limits: [-1.5, 1.5], velocity_limit: 5, effort_limit: 20}" \
+        in text
     assert made.stdout.rstrip().endswith("OK — try: bar sim " + str(robot))
-    assert run_bar("validate", str(robot)).returncode == 0
+    assert bar("validate", str(robot)).returncode == 0
     ran, summary = sim(robot, "0.2:damp,0.4:load,3.6:quit")
     assert ran.returncode == 0, ran.stdout
     assert summary["standby_pose_error_rad"] < 0.05
@@ -50,7 +52,7 @@ def test_a_urdf_gets_a_floating_base_and_its_support_when_asked(tmp_path: Path) 
 def test_a_urdf_with_package_meshes_is_refused_clearly(tmp_path: Path) -> None:
     urdf = _urdf(tmp_path / "arm.urdf",
                  '<mesh filename="package://arm_description/meshes/lower.stl"/>')
-    result = run_bar("init", "--from-mjcf", str(urdf), "-o", str(tmp_path / "arm.yaml"))
+    result = bar("init", "--from-mjcf", str(urdf), "-o", str(tmp_path / "arm.yaml"))
     assert result.returncode == 1
     assert "package://" in result.stderr and str(urdf) in result.stderr
     assert "Traceback" not in result.stderr and "internal error" not in result.stderr
@@ -60,7 +62,7 @@ def test_bar_validate_names_a_urdf_that_does_not_compile(tmp_path: Path) -> None
     robot = tmp_path / "arm.yaml"
     init(_urdf(tmp_path / "arm.urdf"), robot)
     _urdf(tmp_path / "arm.urdf", '<mesh filename="package://arm_description/meshes/x.stl"/>')
-    result = run_bar("validate", str(robot))
+    result = bar("validate", str(robot))
     assert result.returncode == 1
     assert "arm.urdf" in result.stdout + result.stderr and "package://" in result.stdout
     assert "Traceback" not in result.stdout + result.stderr

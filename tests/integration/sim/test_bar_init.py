@@ -57,7 +57,7 @@ def test_a_free_floating_humanoid_is_held_by_its_support(tmp_path: Path) -> None
     robot = (tmp_path / "humanoid.yaml").read_text()
     assert "base: floating" in robot and robot.count("position_limits") == 17
     assert "support: {type: weld" in robot
-    assert summary["extra"]["base"]["fell"] is False, "bar init holds a floating base"
+    assert summary["base"]["fell"] is False, "bar init holds a floating base"
     assert [t["to"] for t in summary["transitions"]][:3] == ["damping", "standby", "locomotion"]
     assert summary["safety_events"] == []
 

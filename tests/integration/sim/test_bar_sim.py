@@ -165,7 +165,7 @@ def test_a_control_period_that_is_not_whole_physics_steps_is_refused(tmp_path: P
     assert "not a whole number of physics steps" in result.stdout
 
 
-def test_the_free_floating_variant_runs_and_falls_to_damping_on_tilt(tmp_path: Path) -> None:
+def test_the_free_floating_variant_runs_held_by_its_support(tmp_path: Path) -> None:
     robot = variant(tmp_path, "base: fixed ", "base: floating ")
     summary_path = tmp_path / "s.json"
     result = run_bar("sim", str(robot), "--quiet", "--duration", "3", "--summary",
@@ -173,6 +173,7 @@ def test_the_free_floating_variant_runs_and_falls_to_damping_on_tilt(tmp_path: P
     assert result.returncode == 0, result.stderr
     summary = json.loads(summary_path.read_text())
     assert summary["sim_time_s"] > 2.9
+    assert summary["base"]["fell"] is False and summary["base"]["support"] == "weld"
 
 
 def test_viewer_without_a_display_says_so_plainly() -> None:
