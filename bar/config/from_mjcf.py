@@ -2,19 +2,24 @@
 
 Joints: the model's hinge and slide joints in tree order. Limits: the joint ranges (±π rad
 or ±1 m where a joint is unlimited), efforts from the actuators' force ranges (or the
-joints' ``actuatorfrcrange``, else ``default_effort``), velocities ``default_velocity``.
+joints' ``actuatorfrcrange``, else ``default_effort``), velocities from a URDF's
+``<limit velocity>`` (MuJoCo's URDF reader drops them), else ``default_velocity``.
 
-Gains are chosen from each joint's own inertia so that any model is stable from the first
-run: natural frequency ω = min(2π·``stance_hz``, 0.25 / timestep) and critical damping,
-K_p = I ω², K_d = 2 I ω with I the joint's diagonal mass-matrix entry plus armature at the
-reference pose — then capped so that K_p · 1 rad stays within twice the effort limit.
-Standby goes to the model's standing pose over 3 s: a keyframe (``--keyframe NAME``; by
-default the one named home, stand or standing, else the first), or the reference pose
-(``qpos0``) when the model has none — clipped inside the joint limits, and the joints that
-had to be moved are reported. The simulation starts from the same keyframe. A floating
-base gets a support (``hardware.support``) that holds it until released, and a model
-without a floor under a floating base is reported. The statechart is bar's, copied next
-to the robot file so it can be edited.
+Gains come from the model's position actuators where it has them (K_p = kp·gear²,
+K_d = kv·gear² at the joint). Elsewhere they are chosen from each joint's own inertia so
+that any model is stable from the first run: natural frequency
+ω = min(2π·``stance_hz``, 0.25 / timestep) and critical damping, K_p = I ω², K_d = 2 I ω
+with I the joint's diagonal mass-matrix entry plus armature at the reference pose — then
+capped so that K_p · 1 rad stays within twice the effort limit. The gain limits are bar's
+defaults (the MIT motors' kp range, 500), raised to the file's own gains where higher.
+A model on MuJoCo's Euler integrator is switched to implicitfast (Euler integrates the MIT
+damping explicitly). Standby goes to the model's standing pose over 3 s: a keyframe
+(``--keyframe NAME``; by default the one named home, stand or standing, else the first),
+or the reference pose (``qpos0``) when the model has none — clipped inside the joint limits,
+and the joints that had to be moved are reported. The simulation starts from the same
+keyframe. A floating base gets a support (``hardware.support``) that holds it until
+released, and a model without a floor under a floating base is reported. The statechart is
+bar's, copied next to the robot file so it can be edited.
 """
 
 from __future__ import annotations
