@@ -236,7 +236,7 @@ def set_base(spec: mujoco.MjSpec, body: mujoco.MjsBody, base: str, path: Path) -
     add = base == "floating" and not free
     remove = base == "fixed" and bool(free)
     keys: list[tuple[NDArray[np.float64], NDArray[np.float64]]] = []
-    if spec.keys:
+    if spec.keys and (add or remove):  # an unchanged base keeps its keyframes as they are
         original = compile_spec(spec, path)
         keep_q = np.ones(original.nq, dtype=bool)
         keep_v = np.ones(original.nv, dtype=bool)
@@ -258,6 +258,6 @@ def set_base(spec: mujoco.MjSpec, body: mujoco.MjsBody, base: str, path: Path) -
     elif remove:
         for j in free:
             spec.delete(j)
-    for key, (qpos, qvel) in zip(spec.keys, keys, strict=True):
+    for key, (qpos, qvel) in zip(spec.keys if keys else [], keys, strict=True):
         key.qpos = qpos.tolist()
         key.qvel = qvel.tolist()

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-from robot_models import bar, init, yaml_vector
+from robot_models import bar, init, run_bar, yaml_vector
 
 from bar.hardware import MujocoHardware
 from bar.runtime.stack import make_hardware
@@ -54,9 +54,14 @@ def test_joints_outside_their_range_start_clamped_inside_it(mjlab_robots: Path,
                                                             tmp_path: Path) -> None:
     # mjlab's Go1 has no keyframe, and its calves' reference angle 0 is outside their range.
     robot = tmp_path / "go1.yaml"
-    made = init(mjlab_robots / "unitree_go1" / "xmls" / "go1.xml", robot)
+    # A real process, so that the log's warnings reach its stderr as a user sees them.
+    made = run_bar("init", "--from-mjcf", str(mjlab_robots / "unitree_go1" / "xmls" / "go1.xml"),
+                   "-o", str(robot))
+    assert made.returncode == 0, made.stdout + made.stderr
     assert "4 joint(s) start outside their range" in made.stdout
     assert "FR_calf_joint 0 outside" in made.stdout
+    # bar init's own validation does not repeat the list as the hardware's warning.
+    assert "clamped into it" not in made.stderr, made.stderr
     report = validate_path(robot)
     assert report.loaded is not None, report.problems
     hardware = make_hardware(report.loaded)
