@@ -37,7 +37,7 @@ from bar.control.limits import JointLimits
 from bar.errors import HardwareError
 from bar.hardware.base import HardwareState
 from bar.hardware.mujoco_base import FELL_FRACTION, BaseWatch
-from bar.hardware.mujoco_imu import find_imu
+from bar.hardware.mujoco_imu import find_imu, level_mount
 from bar.hardware.mujoco_model import ModelError, load_model
 
 log = logging.getLogger(__name__)
@@ -187,6 +187,10 @@ class MujocoHardware:
             None if sensor is None else np.arange(sensor.adr, sensor.adr + sensor.dim)
             for sensor in (self.imu.orientation, self.imu.gyro, self.imu.accelerometer)
         )
+        self._raw_quat = np.zeros(4)
+        self._imu_mount = np.array([1.0, 0.0, 0.0, 0.0])
+        if self._quat_index is not None:
+            self._imu_mount = level_mount(self.data.sensordata[self._quat_index])
         # Without IMU sensors the base body's pose stands in, relative to its pose at start:
         # many models' root frames are not z-up (dm_control's CMU humanoid lies on its side).
         self._base_inverse = np.zeros(4)
@@ -268,7 +272,8 @@ class MujocoHardware:
         d.qvel.take(self._dof_index, out=s.velocity)
         np.copyto(s.effort, d.actuator_force)
         if self._quat_index is not None:
-            d.sensordata.take(self._quat_index, out=s.imu_orientation)
+            d.sensordata.take(self._quat_index, out=self._raw_quat)
+            mujoco.mju_mulQuat(s.imu_orientation, self._raw_quat, self._imu_mount)
         else:
             mujoco.mju_mulQuat(s.imu_orientation, self._base_inverse, d.xquat[self._body_id])
         if self._gyro_index is not None:

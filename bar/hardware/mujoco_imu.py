@@ -7,14 +7,17 @@ taken from the model when it has one: the sensor named in the robot file
 base body, else the first of that type on any site. A named sensor that is missing, or of
 another type, is an error naming the model's sensors. What the model lacks is stood in for
 by :class:`~bar.hardware.mujoco.MujocoHardware`: the base body's orientation relative to its
-start, the free joint's angular velocity, no acceleration.
+start, the free joint's angular velocity, no acceleration. The orientation is levelled at
+start (:func:`level_mount`): an IMU site mounted tilted on the upright robot reads upright.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
+import numpy as np
 
 from bar.hardware.mujoco_model import ModelError
 
@@ -93,4 +96,33 @@ def find_imu(model: mujoco.MjModel, base_body: int, orientation: str | None = No
                _find(model, base_body, "accelerometer", accelerometer))
 
 
-__all__ = ["Imu", "Sensor", "find_imu"]
+
+
+def level_mount(start: np.ndarray) -> np.ndarray:
+    """The mounting correction that levels an IMU whose orientation at start is ``start``.
+
+    Not every model's IMU site is z-up on the standing robot (Apptronik Apollo's lies on its
+    side: its framequat reads 1.57 rad of tilt on the upright robot). A real robot's IMU
+    driver removes its mounting rotation; here the robot is taken to start upright (its
+    standing keyframe, held by the support) and the site's tilt at start is removed, keeping
+    its heading: reported = framequat ⊗ M with M = start⁻¹ ⊗ T ⊗ start, T the smallest world
+    rotation taking the site's z axis at start onto the world's. M is fixed in the sensor's
+    frame, so it turns with the robot.
+    """
+    z = np.zeros(3)
+    mujoco.mju_rotVecQuat(z, np.array([0.0, 0.0, 1.0]), start)
+    axis = np.cross(z, [0.0, 0.0, 1.0])
+    s, c = float(np.linalg.norm(axis)), float(z[2])
+    level = np.array([1.0, 0.0, 0.0, 0.0])
+    if s > 1e-12:
+        mujoco.mju_axisAngle2Quat(level, axis / s, math.atan2(s, c))
+    elif c < 0:  # upside down: any horizontal axis
+        level[:] = [0.0, 1.0, 0.0, 0.0]
+    inverse, tmp, mount = np.zeros(4), np.zeros(4), np.zeros(4)
+    mujoco.mju_negQuat(inverse, start)
+    mujoco.mju_mulQuat(tmp, level, start)
+    mujoco.mju_mulQuat(mount, inverse, tmp)
+    return mount
+
+
+__all__ = ["Imu", "Sensor", "find_imu", "level_mount"]

@@ -11,6 +11,7 @@ from robot_models import init, yaml_vector
 
 from bar.hardware import MujocoHardware
 from bar.runtime.stack import make_hardware
+from bar.safety import tilt_from_quaternion
 from bar.validation import validate_path
 
 
@@ -82,15 +83,18 @@ def test_the_imu_is_the_models_framequat_gyro_and_accelerometer(
     assert report.loaded is not None
     hardware = make_hardware(report.loaded)
     assert isinstance(hardware, MujocoHardware)
-    hardware.data.qvel[3:6] = [0.0, 0.0, 0.5]  # the base turning about z
-    mujoco.mj_forward(hardware.model, hardware.data)
     hardware.read(0.0)
-    state, model, data = hardware.state, hardware.model, hardware.data
-    site = int(model.sensor("orientation").objid[0])
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, data.site_xmat[site])
-    assert np.allclose(state.imu_orientation, quat, atol=1e-9) or \
-        np.allclose(state.imu_orientation, -quat, atol=1e-9)
+    assert tilt_from_quaternion(*hardware.state.imu_orientation) < 1e-6, "upright at start"
+    data = hardware.data
+    # Lean the base 0.3 rad about the world's x axis, turning about z at 0.5 rad/s.
+    lean = np.zeros(4)
+    mujoco.mju_axisAngle2Quat(lean, np.array([1.0, 0.0, 0.0]), 0.3)
+    mujoco.mju_mulQuat(data.qpos[3:7], lean, data.qpos[3:7].copy())
+    data.qvel[3:6] = [0.0, 0.0, 0.5]
+    mujoco.mj_forward(hardware.model, data)
+    hardware.read(0.0)
+    state, model = hardware.state, hardware.model
+    assert tilt_from_quaternion(*state.imu_orientation) == pytest.approx(0.3, abs=0.02)
     gyro = model.sensor("angular-velocity")
     assert np.array_equal(state.imu_angular_velocity,
                           data.sensordata[gyro.adr[0]:gyro.adr[0] + 3])
