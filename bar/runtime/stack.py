@@ -14,6 +14,7 @@ from bar.control import ControllerManager, ControllerRegistry, ReturnType, Stric
 from bar.controllers import default_registry
 from bar.errors import BarError
 from bar.hardware import Hardware
+from bar.hardware.mujoco_base import BaseWatch
 from bar.modes.checks import soft_states
 from bar.modes.mode_manager import ModeManager
 from bar.modes.spec import Chart, load_chart
@@ -89,7 +90,7 @@ def build_stack(
         loaded.config.mode_manager, chart, manager, bus, clock.now, soft_states=sorted(soft)
     )
     safety = SafetyMonitor(loaded.config.safety, loaded.robot.joint_limits(), bus)
-    if (base := getattr(hardware, "base", None)) is not None:  # a simulated floating base
+    if isinstance(base := getattr(hardware, "base", None), BaseWatch):  # simulated, floating
         safety.watch_base(base)
     error_controller = chart.controller_of(chart.spec.error_state)
     initial_controller = chart.controller_of(chart.spec.initial)
