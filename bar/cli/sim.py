@@ -136,9 +136,9 @@ def format_summary(summary: SessionSummary) -> str:
             lines.append(f"  lockstep: waited {ls['waits']}× for the runner "
                          f"({ls['wall_waiting_s']:.3f} s of wall time), {ls['timeouts']} "
                          "timeouts")
-    if summary.extra.get("base"):
-        lines.append(format_base(summary.extra["base"]))
-    piano = summary.extra.get("piano")
+    if summary.base:
+        lines.append(format_base(summary.base))
+    piano = summary.piano
     if piano:
         def fmt(v: float | None) -> str:
             return "n/a" if v is None else f"{v:.3f}"
@@ -250,7 +250,7 @@ def _run(args: argparse.Namespace, script: list[ScriptEvent], loop: ControlLoop,
         summary.extra["remote_runner"] = remote_runner.summary(loop)
     base_summary = getattr(hardware, "base_summary", None)
     if base_summary is not None and (base := base_summary()) is not None:
-        summary.extra["base"] = base
+        summary.base = base
     if not args.quiet:
         err.say("")
     out.say(format_summary(summary))
@@ -272,7 +272,7 @@ def _run(args: argparse.Namespace, script: list[ScriptEvent], loop: ControlLoop,
         else:
             try:
                 plot_recording(record_path, args.plot,
-                               markers=release_markers(summary.extra.get("base")))
+                               markers=release_markers(summary.base))
                 out.say(f"plot: {args.plot}")
             except BarError as exc:
                 failures.append(str(exc))

@@ -12,6 +12,8 @@ since start in ``bar run``). Actions:
 * ``cmd_vel:VX:VY:WZ`` — request the base velocity [vx (m/s), vy (m/s), yaw rate (rad/s)]
   on ``/cmd_vel``, as ``bar mode cmd_vel`` would (clamped and gated by the mode manager:
   zero again after the next transition).
+* ``expect_fall`` — from then on a fall of the floating base is expected: still a safety
+  fault, but it does not end the run or make it fail (``bar sim``).
 
 The runner also applies the support's rule: with ``hardware.support.release_on_states``,
 the support is released on the first tick the statechart is in one of those states (or
@@ -47,7 +49,7 @@ class ScriptEvent:
 
     t: float
     action: str
-    """``intent``, ``joy``, ``fault``, ``clear`` or ``release``."""
+    """``intent``, ``joy``, ``fault``, ``clear``, ``release``, ``expect_fall`` or ``cmd_vel``."""
     arg: str = ""
     buttons: tuple[int, ...] = ()
     velocity: tuple[float, float, float] | None = None
@@ -94,15 +96,15 @@ def parse_script(text: str) -> list[ScriptEvent]:
             events.append(ScriptEvent(t, "fault", arg))
         elif kind == "clear":
             events.append(ScriptEvent(t, "clear", arg))
-        elif kind == "release" and not arg:
-            events.append(ScriptEvent(t, "release"))
+        elif kind in ("release", "expect_fall") and not arg:
+            events.append(ScriptEvent(t, kind))
         elif kind == "cmd_vel":
             events.append(ScriptEvent(t, "cmd_vel", velocity=_velocity(raw, arg)))
         else:
             raise ScriptError(
                 f"script entry {raw!r}: unknown action {rest!r}; use an intent "
-                f"({', '.join(INTENTS)}), joy:B+B, fault:KIND, clear[:KIND], release or "
-                "cmd_vel:VX:VY:WZ"
+                f"({', '.join(INTENTS)}), joy:B+B, fault:KIND, clear[:KIND], release, "
+                "expect_fall or cmd_vel:VX:VY:WZ"
             )
     return sorted(events, key=lambda e: e.t)
 
@@ -183,6 +185,11 @@ class ScriptRunner:
         if event.action == "cmd_vel" and event.velocity is not None:
             self._cmd_vel.publish(twist(*event.velocity, stamp=t))
             return "cmd_vel " + " ".join(f"{v:g}" for v in event.velocity) + " requested"
+        if event.action == "expect_fall":
+            expect = getattr(stack.hardware, "expect_fall", None)
+            if expect is None:
+                return "refused: expect_fall needs simulated hardware with a floating base"
+            return str(expect(t))
         stack.safety.clear_injected(event.arg or None)
         return f"cleared {event.arg or 'all injected faults'}"
 

@@ -55,6 +55,10 @@ class SessionSummary:
     """The signal that ended the run early (``SIGINT``, ``SIGTERM``), if one did."""
     error: str = ""
     mode_manager_failure: str = ""
+    base: dict[str, Any] | None = None
+    """What a simulated floating base did (``bar sim``; see docs/sim.md); None otherwise."""
+    piano: dict[str, Any] | None = None
+    """The piano score (F1, precision, recall, presses; docs/policies.md); None otherwise."""
     extra: dict[str, Any] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
@@ -164,8 +168,6 @@ def run_session(
     transport = bridge_counters(stack.bus)  # what the stack's Zenoh bridges let in or refused
     if transport:
         extra["transport"] = transport
-    if piano is not None:
-        extra["piano"] = piano.summary()
     return SessionSummary(
         transitions=[
             {"t": round(r.t, 6), "from": r.source, "to": r.target, "event": r.event,
@@ -187,6 +189,7 @@ def run_session(
         interrupted=interrupted,
         stopped_by=stopped_by,
         error=error,
+        piano=piano.summary() if piano is not None else None,
         extra=extra,
         mode_manager_failure=loop.mode_manager_failure,
     )

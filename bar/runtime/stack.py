@@ -21,6 +21,7 @@ from bar.control import (
 from bar.controllers import default_registry
 from bar.errors import BarError
 from bar.hardware import Hardware
+from bar.hardware.mujoco_base import BaseWatch
 from bar.modes.checks import soft_states
 from bar.modes.mode_manager import ModeManager
 from bar.modes.spec import Chart, load_chart
@@ -98,6 +99,8 @@ def build_stack(
         velocity_ranges=velocity_ranges(loaded),
     )
     safety = SafetyMonitor(loaded.config.safety, loaded.robot.joint_limits(), bus)
+    if isinstance(base := getattr(hardware, "base", None), BaseWatch):  # simulated, floating
+        safety.watch_base(base)
     error_controller = chart.controller_of(chart.spec.error_state)
     initial_controller = chart.controller_of(chart.spec.initial)
     # validate guarantees both are soft; the kind is checked again so that the supervisor

@@ -46,7 +46,7 @@ def test_bar_sim_plays_the_song_with_f1_above_0_9_with_the_runner_in_a_second_pr
     assert s["extra"]["remote_runner"]["mode"] == "process"
     events = [t["event"] for t in s["transitions"]]
     assert events == ["damp", "load", "start_remote", "damp", "quit"]
-    piano = s["extra"]["piano"]
+    piano = s["piano"]
     assert piano["notes_in_song"] >= 16
     assert piano["f1"] >= 0.9, piano
     assert piano["precision"] >= 0.85 and piano["recall"] >= 0.85
@@ -65,6 +65,6 @@ def test_the_demo_arm_swing_instead_of_the_player_scores_near_zero(tmp_path: Pat
     result = _sim(str(_robot_file(tmp_path, "demo_arm_swing.onnx")), "--summary",
                   str(summary), "--runner", "inprocess")
     assert result.returncode == 0, result.stdout + result.stderr
-    piano = json.loads(summary.read_text())["extra"]["piano"]
+    piano = json.loads(summary.read_text())["piano"]
     assert piano["steps"] > 400  # it was scored over the whole song
     assert (piano["f1"] or 0.0) < 0.1, piano
