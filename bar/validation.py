@@ -9,10 +9,11 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from bar.config import LoadedConfig, check_file, load_yaml
+from bar.config import LoadedConfig, check_file
+from bar.files.yaml_source import load_yaml
 from bar.config.bridge_checks import bridged_topic_problems
 from bar.config.checks import Checker, claims_commands
-from bar.config.mode_manager import ModeManagerParams
+from bar.modes.params import ModeManagerParams
 from bar.control import ControllerKind, ControllerRegistry
 from bar.controllers import default_registry
 from bar.errors import ConfigError, Problem

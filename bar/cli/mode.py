@@ -42,8 +42,8 @@ def transport_of(path: str):  # type: ignore[no-untyped-def]
     """The ``transport:`` section of a robot file, read on its own (defaults if absent)."""
     from pydantic import ValidationError
 
-    from bar.config.pydantic_errors import validation_problems
-    from bar.config.yaml_source import load_yaml
+    from bar.files.pydantic_errors import validation_problems
+    from bar.files.yaml_source import load_yaml
     from bar.transport.spec import TransportSpec, namespace_of
 
     data, positions = load_yaml(Path(path))

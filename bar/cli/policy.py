@@ -249,8 +249,8 @@ def _metadata_from_file(path: Path, source: Path, joints: list[str] | None) -> A
     """PolicyMetadata from META (bar's YAML, unitree deploy.yaml, holosoma/mjlab keys)."""
     from pydantic import ValidationError
 
-    from bar.config.pydantic_errors import validation_problems
-    from bar.config.yaml_source import load_yaml
+    from bar.files.pydantic_errors import validation_problems
+    from bar.files.yaml_source import load_yaml
     from bar.policy.deploy_yaml import read_deploy_yaml
     from bar.policy.metadata import PolicyMetadata
     from bar.policy.readers import MetadataReading, read_onnx_props, read_props

@@ -8,7 +8,7 @@ from bar.config.robot import (
     RobotConfig,
     RobotSpec,
 )
-from bar.config.yaml_source import Positions, format_path, load_yaml, parse_yaml
+from bar.files.yaml_source import Positions, format_path, load_yaml, parse_yaml
 
 __all__ = [
     "ControllerManagerSpec",

@@ -12,9 +12,9 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from bar.config.pydantic_errors import validation_problems
+from bar.files.pydantic_errors import validation_problems
 from bar.config.robot import ControllerManagerSpec, ControllerSpec, RobotSpec
-from bar.config.yaml_source import KeyPath, Positions, format_path
+from bar.files.yaml_source import KeyPath, Positions, format_path
 from bar.control import ControllerContext, ControllerRegistry, UnknownControllerType
 from bar.control.interfaces import split_interface_name
 from bar.control.switching import rate_divisor

@@ -12,7 +12,7 @@ from typing import Annotated, Any
 
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 
-from bar.config.mode_manager import ModeManagerParams
+from bar.modes.params import ModeManagerParams
 from bar.control import JointLimits
 from bar.controllers.params import DEFER_CHECKS
 from bar.hardware import HardwareSpec, MockHardwareSpec

@@ -20,7 +20,7 @@ from __future__ import annotations
 import difflib
 from typing import Any, NamedTuple
 
-from bar.config.yaml_source import KeyPath, Positions, format_path
+from bar.files.yaml_source import KeyPath, Positions, format_path
 from bar.errors import Problem
 
 ROS_KEY = "ros__parameters"

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from bar.config.mode_manager import JoyBindings
+from bar.modes.params import JoyBindings
 
 
 class JoyDecoder:

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bar.config.mode_manager import ModeManagerParams
+from bar.modes.params import ModeManagerParams
 from bar.control import ControllerManager, FallbackEvent, Strictness, SwitchResult
 from bar.modes.joy import JoyDecoder
 from bar.modes.machine import ModeChart, Outcome

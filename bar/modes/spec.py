@@ -32,8 +32,8 @@ from typing import Literal
 
 from pydantic import Field, ValidationError
 
-from bar.config.pydantic_errors import validation_problems
-from bar.config.yaml_source import Positions, format_path, load_yaml, parse_yaml
+from bar.files.pydantic_errors import validation_problems
+from bar.files.yaml_source import Positions, format_path, load_yaml, parse_yaml
 from bar.errors import ConfigError, Problem
 from bar.spec import StrictSpec
 

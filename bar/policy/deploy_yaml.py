@@ -59,7 +59,7 @@ def deploy_yaml_beside(onnx_path: Path) -> Path | None:
 
 def read_deploy_yaml(path: Path, robot_joints: Sequence[str]) -> MetadataReading:
     """Read ``path`` against the robot's joints (SDK order); problems name the key."""
-    from bar.config.yaml_source import load_yaml
+    from bar.files.yaml_source import load_yaml
     from bar.errors import ConfigError
 
     reading = MetadataReading(None, SOURCE)

@@ -20,7 +20,7 @@ from collections import deque
 from collections.abc import Callable
 from typing import Any, Generic, TypeVar
 
-from bar.transport.qos import Durability, QoS, reliable
+from bar.qos import Durability, QoS, reliable
 
 T = TypeVar("T")
 log = logging.getLogger(__name__)

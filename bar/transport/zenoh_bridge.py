@@ -57,7 +57,7 @@ from bar.transport.codec import (
     message_type,
 )
 from bar.transport.diagnostics import DIAGNOSTICS_TOPIC, transport_status
-from bar.transport.qos import reliable
+from bar.qos import reliable
 from bar.transport.security import AccessRule, AuthSpec, access_control, apply_auth
 from bar.transport.spec import TransportSpec
 from bar.transport.topics import topic_types

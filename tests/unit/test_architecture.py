@@ -22,13 +22,16 @@ from pathlib import Path
 BAR = Path(__file__).resolve().parents[2] / "bar"
 
 LAYERS: list[set[str]] = [
-    {"errors", "msgs", "spec"},  # base modules at bar/ top level: no bar imports of their own
+    # base modules at bar/ top level: each imports only other base modules
+    {"errors", "msgs", "qos", "spec", "suggest", "topics"},
+    {"files"},  # reading a file a person wrote: YAML with positions, located schema errors
     {"transport"},
     {"control"},
     {"policy"},  # a library: no config, no controller, no runner (runners are runtime)
     {"controllers", "hardware", "safety", "input"},
-    {"config"},
-    {"modes", "validation"},
+    {"modes"},  # the chart and the mode manager; its params are a spec like safety's
+    {"config"},  # the robot file: composes every package's spec
+    {"validation"},
     {"runtime"},  # the stack, the loop, and the applications: policy runners
     {"record"},  # records a running ControlLoop, so above runtime; only the CLI uses it
     {"cli"},
@@ -38,10 +41,6 @@ RANK = {unit: i for i, layer in enumerate(LAYERS) for unit in layer}
 
 KNOWN_EXCEPTIONS: set[tuple[str, str]] = {
     # (importing module, imported module). Each one is tracked in issue 10.
-    # policy → config: unitree's deploy.yaml is read with the config package's positioned
-    # YAML loader; issue 10 item 6 (the config load as a straight line) moves the YAML
-    # reader below both.
-    ("bar.policy.deploy_yaml", "bar.config.yaml_source"),
     # A cycle inside policy: readers dispatches to deploy_yaml, which reuses readers'
     # vector helpers; they belong in a module of their own.
     ("bar.policy.readers", "bar.policy.deploy_yaml"),
@@ -189,7 +188,8 @@ def test_the_policy_runners_live_in_runtime_and_policy_imports_no_runtime() -> N
     assert not [m for m in graph if m in ("bar.policy.runner", "bar.policy.piano")]
     policy_imports = {unit_of(t) for m, ts in graph.items() if unit_of(m) == "policy"
                       for t in ts}
-    assert policy_imports <= {"errors", "msgs", "spec", "transport", "control", "policy"}
+    assert policy_imports <= {"errors", "msgs", "qos", "spec", "suggest", "topics", "files",
+                              "transport", "control", "policy"}
 
 
 # ---------------------------------------------------------------- the checker itself

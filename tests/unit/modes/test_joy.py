@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 from pydantic import ValidationError
 
-from bar.config.mode_manager import JoyBindings, ModeManagerParams
+from bar.modes.params import JoyBindings, ModeManagerParams
 from bar.modes.joy import JoyDecoder, binding_problems
 
 A, B, X, Y, L1, R1, BACK = 0, 1, 2, 3, 4, 5, 6

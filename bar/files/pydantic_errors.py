@@ -14,7 +14,7 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
-from bar.config.yaml_source import KeyPath, Positions, format_path
+from bar.files.yaml_source import KeyPath, Positions, format_path
 from bar.errors import Problem
 
 
