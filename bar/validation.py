@@ -10,15 +10,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from bar.config import LoadedConfig, check_file
-from bar.files.yaml_source import load_yaml
 from bar.config.bridge_checks import bridged_topic_problems
 from bar.config.checks import Checker, claims_commands
-from bar.modes.params import ModeManagerParams
 from bar.control import ControllerKind, ControllerRegistry
 from bar.controllers import default_registry
 from bar.errors import ConfigError, Problem
+from bar.files.yaml_source import load_yaml
 from bar.modes.checks import ControllerFacts, check_chart
 from bar.modes.joy import binding_problems
+from bar.modes.params import ModeManagerParams
 from bar.modes.spec import Chart, load_chart
 
 
@@ -35,6 +35,32 @@ class Report:
     def ok(self) -> bool:
         """Whether nothing is wrong."""
         return not self.problems
+
+
+@dataclass(frozen=True)
+class Validated:
+    """A robot file that ``bar validate`` passes, and its statechart: ready to build."""
+
+    loaded: LoadedConfig
+    chart: Chart
+
+
+def load_validated(path: str | Path) -> Validated:
+    """The validate-then-run guard: :func:`validate_path`, or every problem as one error.
+
+    Every command that runs a robot file starts here, so none runs a file that ``bar
+    validate`` refuses. Raises :class:`~bar.errors.ConfigError` listing every problem (the
+    CLI prints them, located, without a traceback).
+    """
+    report = validate_path(path)
+    if report.ok and (report.loaded is None or report.chart is None):
+        # A statechart or a ROS 2 parameter file passes validate on its own, but runs nothing.
+        raise ConfigError([Problem(None, "", f"{path} is not a robot file (a statechart or a "
+                                   "ROS 2 parameter file is run through the robot file that "
+                                   "names it)")])
+    if not report.ok or report.loaded is None or report.chart is None:
+        raise ConfigError(report.problems)
+    return Validated(report.loaded, report.chart)
 
 
 def controller_facts(loaded: LoadedConfig) -> ControllerFacts:

@@ -40,8 +40,8 @@ import numpy as np
 from bar.control import DAMPING, STIFFNESS, Strictness, SwitchResult
 from bar.hardware import MockHardware, MockHardwareSpec
 from bar.modes.machine import ModeChart
-from bar.modes.mode_manager import CONTROL_MODE_TOPIC
 from bar.runtime import ControlLoop, Stack, build_stack
+from bar.topics import CONTROL_MODE
 from bar.transport import reliable
 from bar.validation import validate_path
 
@@ -127,11 +127,11 @@ def bench_mode_manager_tick(iterations: int, repeats: int) -> dict[str, float]:
         mm.tick(clock[0])  # same time again: before the next tick is due
 
     out = {"due, no subscriber": median_per_call_us(due, iterations, repeats)}
-    sub = stack.bus.subscribe(CONTROL_MODE_TOPIC, qos=reliable(1))
+    sub = stack.bus.subscribe(CONTROL_MODE.name, qos=reliable(1))
     before = len(mm.transitions)
     counted = [0]
     stack.bus.tap(lambda topic, _msg: counted.__setitem__(0, counted[0] + (
-        topic == CONTROL_MODE_TOPIC)))
+        topic == CONTROL_MODE.name)))
     out["due, /control_mode subscribed"] = median_per_call_us(due, iterations, repeats)
     calls = max(50, iterations // 10) + iterations * repeats
     if counted[0] != calls or len(mm.transitions) != before:

@@ -23,7 +23,7 @@ import sys
 
 import numpy as np
 
-from bar.errors import BarError, ConfigError
+from bar.errors import BarError
 from bar.hardware.mit import PRESETS, MitCanHardwareSpec, SimulatedMotors
 from bar.hardware.mit.canbus import ScanHit, open_bus, scan
 from bar.hardware.mit.codec import (
@@ -41,7 +41,7 @@ from bar.hardware.mit.codec import (
     unpack_command_counts,
 )
 from bar.hardware.mit.motors import MotorModel, known_models
-from bar.validation import validate_path
+from bar.validation import load_validated
 
 
 class CanToolError(BarError):
@@ -260,9 +260,7 @@ def run_scan(args: argparse.Namespace) -> int:
 
 
 def _scan_config(path: str, ids: list[int], timeout: float) -> int:
-    report = validate_path(path)
-    if report.loaded is None:
-        raise ConfigError(report.problems)
+    report = load_validated(path)
     spec = report.loaded.config.hardware
     if not isinstance(spec, MitCanHardwareSpec):
         raise CanToolError(f"{path} has hardware type {spec.type}; bar can scan needs mit_can")

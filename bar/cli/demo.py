@@ -11,10 +11,9 @@ import argparse
 
 from bar.cli.validate import DEFAULT_CONFIG
 from bar.controllers import StandbyController
-from bar.errors import ConfigError
 from bar.hardware import MockHardware, MockHardwareSpec
 from bar.runtime import ControlLoop, build_stack
-from bar.validation import validate_path
+from bar.validation import load_validated
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -26,9 +25,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
 
 def run(args: argparse.Namespace) -> int:
     """Run the session; 0 when it went through every state and quit."""
-    report = validate_path(args.config)
-    if report.loaded is None or report.chart is None:
-        raise ConfigError(report.problems)
+    report = load_validated(args.config)
     robot = report.loaded.robot
     hardware = MockHardware(
         MockHardwareSpec(), robot.joint_names, [j.effort_limit for j in robot.joints]

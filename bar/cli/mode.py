@@ -19,8 +19,7 @@ from pathlib import Path
 from bar.cli.validate import DEFAULT_CONFIG
 from bar.errors import BarError, ConfigError
 from bar.modes.spec import Intent
-
-TRIGGER_PREFIX = "/bar/mode/"
+from bar.topics import mode_trigger
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -87,12 +86,12 @@ def run(args: argparse.Namespace) -> int:
         raise BarError(f"no running stack at {', '.join(endpoints)} (start bar sim or bar run "
                        "with this robot file, or give --connect ENDPOINT)") from None
     try:
-        reply = bridge.call(TRIGGER_PREFIX + args.intent, timeout=args.timeout)
+        reply = bridge.call(mode_trigger(args.intent), timeout=args.timeout)
     finally:
         bridge.close()
     if reply is None:
         raise BarError(f"{robot} at {', '.join(endpoints)} did not answer "
-                       f"{TRIGGER_PREFIX}{args.intent} within {args.timeout:g} s (is that "
+                       f"{mode_trigger(args.intent)} within {args.timeout:g} s (is that "
                        f"robot's stack running there? keys: {prefix}/srv/...)")
     print(reply.message)
     return 0 if reply.success else 1

@@ -134,11 +134,9 @@ def _disagreements(path: Path, config: str) -> list[str]:
     from bar.policy.engine import load_metadata
     from bar.policy.runner_spec import PolicyRunnerSpec
     from bar.policy.runner_target import target_problems
-    from bar.validation import validate_path
+    from bar.validation import load_validated
 
-    report = validate_path(config)
-    if report.loaded is None:
-        raise ConfigError(report.problems)
+    report = load_validated(config)
     loaded = report.loaded
     try:
         reading = load_metadata(path)
@@ -236,11 +234,9 @@ def _robot_joints(config: str | None) -> tuple[list[str] | None, Any]:
     """The robot file's joint names (its order) and limits, or (None, None)."""
     if config is None:
         return None, None
-    from bar.validation import validate_path
+    from bar.validation import load_validated
 
-    report = validate_path(config)
-    if report.loaded is None:
-        raise ConfigError(report.problems)
+    report = load_validated(config)
     limits = report.loaded.robot.joint_limits()
     return [lim.name for lim in limits], limits
 
@@ -330,11 +326,9 @@ def run_run(args: argparse.Namespace) -> int:
     from bar.runtime.runner import alive_name, make_runner
     from bar.transport import Bus
     from bar.transport.zenoh_bridge import ZenohBridge
-    from bar.validation import validate_path
+    from bar.validation import load_validated
 
-    report = validate_path(args.config)
-    if report.loaded is None:
-        raise ConfigError(report.problems)
+    report = load_validated(args.config)
     loaded = report.loaded
     transport = loaded.config.transport
     endpoints = args.connect or transport.peer_endpoints()

@@ -20,7 +20,7 @@ from typing import Any
 
 from bar.cli.args import positive_seconds
 from bar.controllers import StandbyController
-from bar.errors import BarError, ConfigError
+from bar.errors import BarError
 from bar.hardware import SimulatedHardware
 from bar.input import GamepadPublisher, KeyboardIntents
 from bar.input.keyboard import help_line
@@ -29,7 +29,7 @@ from bar.runtime.pacer import Pacer, RealtimeReport, request_realtime
 from bar.runtime.script import ScriptRunner, parse_script
 from bar.runtime.stack import Stack, make_hardware
 from bar.runtime.wall import WallClockRun, WallRunResult
-from bar.validation import validate_path
+from bar.validation import load_validated
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -135,9 +135,7 @@ def _open_bridge(stack: Stack) -> Any:
 def run(args: argparse.Namespace) -> int:
     """Run until quit, --duration or Ctrl-C; 0 on a clean end, 130 when interrupted."""
     script = parse_script(args.script) if args.script else []
-    report = validate_path(args.config)
-    if report.loaded is None or report.chart is None:
-        raise ConfigError(report.problems)
+    report = load_validated(args.config)
     loaded = report.loaded
     hardware = make_hardware(loaded)
     if isinstance(hardware, SimulatedHardware):

@@ -20,7 +20,7 @@ from typing import Any
 
 from bar.cli.args import positive_seconds
 from bar.cli.validate import DEFAULT_CONFIG
-from bar.errors import BarError, ConfigError
+from bar.errors import BarError
 from bar.hardware import MujocoHardware
 from bar.hardware.mujoco_base import format_base, release_markers
 from bar.record import McapRecorder, plot_recording
@@ -29,7 +29,7 @@ from bar.runtime.remote_runner import MODES as RUNNER_MODES
 from bar.runtime.remote_runner import RemoteRunner, start_remote_runner
 from bar.runtime.script import parse_script
 from bar.runtime.session import DEFAULT_SCRIPT, SessionSummary, run_session
-from bar.validation import validate_path
+from bar.validation import load_validated
 
 SIM_SCRIPT = ("1.0:damp,2.0:load,6.5:start_remote,10.5:damp,11.5:load,16.0:start_locomotion,"
               "20.0:damp,21.0:quit")
@@ -154,9 +154,7 @@ def format_summary(summary: SessionSummary) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Validate, build, run the script, report."""
-    report = validate_path(args.config)
-    if report.loaded is None or report.chart is None:
-        raise ConfigError(report.problems)
+    report = load_validated(args.config)
     text = args.script
     if text is None:
         runner_spec = report.loaded.config.policy_runner

@@ -22,8 +22,7 @@ from collections.abc import Mapping
 from bar.config.robot import RobotConfig
 from bar.control import ControllerKind
 from bar.controllers.params import ControllerParams
-from bar.safety import SAFETY_TOPIC
-from bar.transport.spec import STACK_PUBLISHES
+from bar.topics import CONTROLLER_STATE, SAFETY_STATUS, STACK_PUBLISHES
 
 
 def internal_topics(
@@ -33,12 +32,12 @@ def internal_topics(
 ) -> dict[str, str]:
     """Topic → who publishes it inside the stack (and which guard it gates, if any)."""
     out = {topic: "the stack" for topic in STACK_PUBLISHES}
-    out[SAFETY_TOPIC] = "the safety monitor, and it gates the safety_ok guard"
+    out[SAFETY_STATUS.name] = "the safety monitor, and it gates the safety_ok guard"
     out[config.mode_manager.standby_state_topic] = (
         "the standby controller, and it gates the standby_finished guard")
     for name, kind in kinds.items():
         if kind is ControllerKind.STANDBY:
-            out[f"/{name}/state"] = (
+            out[CONTROLLER_STATE.of(name).name] = (
                 f"standby controller {name}, and it gates the standby_finished guard")
         elif kind is ControllerKind.BROADCASTER:
             topic = getattr(params.get(name), "topic", None)

@@ -12,14 +12,14 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from bar.files.pydantic_errors import validation_problems
 from bar.config.robot import ControllerManagerSpec, ControllerSpec, RobotSpec
-from bar.files.yaml_source import KeyPath, Positions, format_path
 from bar.control import ControllerContext, ControllerRegistry, UnknownControllerType
 from bar.control.interfaces import split_interface_name
 from bar.control.switching import rate_divisor
 from bar.controllers.params import DEFER_CHECKS, ControllerParams
 from bar.errors import Problem
+from bar.files.pydantic_errors import validation_problems
+from bar.files.yaml_source import KeyPath, Positions, format_path
 from bar.transport import Bus
 
 CM_PATH: KeyPath = ("controller_manager",)

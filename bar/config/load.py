@@ -25,7 +25,6 @@ from bar.config.checks import (
     lenient_controller_manager,
     startup_controllers,
 )
-from bar.files.pydantic_errors import validation_problems
 from bar.config.robot import ControllerManagerSpec, JointSpec, RobotConfig, RobotSpec
 from bar.config.ros2_params import (
     ROS_KEY,
@@ -33,11 +32,12 @@ from bar.config.ros2_params import (
     is_ros2_parameter_file,
     node_name,
 )
-from bar.files.yaml_source import KeyPath, Positions, load_yaml
 from bar.control import ControllerRegistry
 from bar.controllers import default_registry
 from bar.controllers.params import DEFER_CHECKS, ControllerParams
 from bar.errors import ConfigError, Problem
+from bar.files.pydantic_errors import validation_problems
+from bar.files.yaml_source import KeyPath, Positions, load_yaml
 
 
 @dataclass

@@ -12,10 +12,10 @@ from typing import Annotated, Any
 
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 
-from bar.modes.params import ModeManagerParams
 from bar.control import JointLimits
 from bar.controllers.params import DEFER_CHECKS
 from bar.hardware import HardwareSpec, MockHardwareSpec
+from bar.modes.params import ModeManagerParams
 from bar.policy.runner_spec import PolicyRunnerSpec
 from bar.safety.spec import SafetySpec
 from bar.spec import StrictSpec

@@ -20,8 +20,8 @@ from __future__ import annotations
 import difflib
 from typing import Any, NamedTuple
 
-from bar.files.yaml_source import KeyPath, Positions, format_path
 from bar.errors import Problem
+from bar.files.yaml_source import KeyPath, Positions, format_path
 
 ROS_KEY = "ros__parameters"
 CM_ENTRY_KEYS = ("type", "fallback_controllers")

@@ -12,7 +12,7 @@ from bar.control import EFFORT, POSITION, VELOCITY, ControllerInterface, Control
 from bar.control.interfaces import all_state_interfaces
 from bar.controllers.params import ControllerParams
 from bar.msgs import Header, JointState
-from bar.transport import reliable
+from bar.topics import JOINT_STATES
 
 
 class JointStateBroadcasterParams(ControllerParams):
@@ -21,7 +21,7 @@ class JointStateBroadcasterParams(ControllerParams):
     joints: list[str] = Field(
         default_factory=list, description="Joints to publish; empty → every joint of the robot."
     )
-    topic: str = Field(default="/lite/joint_states", description="Where joint states go.")
+    topic: str = Field(default=JOINT_STATES.name, description="Where joint states go.")
 
 
 class JointStateBroadcaster(ControllerInterface):
@@ -43,7 +43,7 @@ class JointStateBroadcaster(ControllerInterface):
 
     def on_configure(self) -> ReturnType:
         self._names = self.joint_names()
-        self._pub = self.context.bus.publisher(self.params.topic, reliable(10))
+        self._pub = self.context.bus.publisher(self.params.topic, JOINT_STATES.qos)
         return ReturnType.OK
 
     def update(self, time: float, period: float) -> ReturnType:

@@ -36,7 +36,8 @@ from bar.control import DAMPING, POSITION, STIFFNESS, ControllerKind, ReturnType
 from bar.controllers.mode_controller import ModeController
 from bar.controllers.params import ControllerParams
 from bar.msgs import MITCommand
-from bar.transport import RealtimeBuffer, reliable
+from bar.topics import CONTROLLER_COMMAND
+from bar.transport import RealtimeBuffer
 
 REPORT_INTERVAL_S = 1.0
 _FIELDS = ("position", "velocity", "effort", "stiffness", "damping")
@@ -89,7 +90,7 @@ class RemotePolicyController(ModeController):
         self._fresh = False
         self._report_log = logging.getLogger(f"bar.controller.{self.name}.rejections")
         self._sub = self.context.bus.subscribe(
-            self.context.topic("~/command"), self.on_command, reliable(4)
+            self.context.topic(CONTROLLER_COMMAND.private), self.on_command, CONTROLLER_COMMAND.qos
         )
         return ReturnType.OK
 

@@ -32,7 +32,8 @@ from bar.policy import ConstantHoldPolicy, Policy
 from bar.policy.base_state import BaseState, base_state_source, missing_base_state
 from bar.policy.errors import PolicyError
 from bar.policy.inputs import PolicyInputsSpec
-from bar.transport import RealtimeBuffer, reliable
+from bar.topics import IMU, SIM_BASE_STATE
+from bar.transport import RealtimeBuffer
 
 if TYPE_CHECKING:
     from bar.policy.engine import PolicyEngine
@@ -60,7 +61,7 @@ class RLPolicyParams(ControllerParams):
     action_dim: int = Field(
         default=0, ge=0, le=1_000_000, description="0 → ConstantHoldPolicy; at most 10⁶."
     )
-    imu_topic: str = Field(default="/imu/data", description="Where the IMU is read from.")
+    imu_topic: str = Field(default=IMU.name, description="Where the IMU is read from.")
     base_state_topic: str | None = Field(
         default=None,
         description="bar: the state estimator's BaseState topic, for base_linear_velocity; "
@@ -168,12 +169,12 @@ class RLPolicyController(ModeController):
         self._row[:, DAMPING] = p.damping
         self._scratch = np.zeros(len(p.joints))
         self.imu: RealtimeBuffer[Imu] = RealtimeBuffer()
-        self._imu_sub = self.context.bus.subscribe(p.imu_topic, self.imu.write, reliable(1))
+        self._imu_sub = self.context.bus.subscribe(p.imu_topic, self.imu.write, IMU.qos)
         self.base_state: RealtimeBuffer[BaseState] = RealtimeBuffer()
         self._base_sub = None
         if self.engine is not None and self.engine.needs_base_velocity:
             self._base_sub = self.context.bus.subscribe(
-                base_state_source(p.base_state_topic), self.base_state.write, reliable(1))
+                base_state_source(p.base_state_topic), self.base_state.write, SIM_BASE_STATE.qos)
         self.failure = ""
         """Why ``update()`` last returned ERROR (empty if it never did)."""
         return ReturnType.OK

@@ -23,7 +23,7 @@ from bar.control import DAMPING, POSITION, STIFFNESS, ControllerKind, ReturnType
 from bar.controllers.mode_controller import ModeController
 from bar.controllers.params import ControllerParams
 from bar.msgs import Header, StandbyState
-from bar.transport import latched
+from bar.topics import CONTROLLER_STATE
 
 POSE_KEY = re.compile(r"^pose_segment_(0|[1-9][0-9]*)$")
 """``pose_segment_<i>`` with i in canonical decimal: ``pose_segment_01`` is an unknown key."""
@@ -128,7 +128,8 @@ class StandbyController(ModeController):
         self.target_damping = np.asarray(p.target_damping, dtype=float)
         self.captured_position = np.zeros(n)
         self._publish_every = 1.0 / p.state_publish_rate
-        self._state_pub = self.context.bus.publisher(self.context.topic("~/state"), latched())
+        self._state_pub = self.context.bus.publisher(
+            self.context.topic(CONTROLLER_STATE.private), CONTROLLER_STATE.qos)
         self._reset()
         self._publish(0.0)
         return ReturnType.OK

@@ -14,8 +14,8 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
-from bar.files.yaml_source import KeyPath, Positions, format_path
 from bar.errors import Problem
+from bar.files.yaml_source import KeyPath, Positions, format_path
 
 
 def _walk_data(data: Any, loc: KeyPath) -> KeyPath:

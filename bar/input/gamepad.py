@@ -35,11 +35,11 @@ from typing import Any, Protocol
 
 from bar.errors import BarError
 from bar.msgs import Header, Joy
-from bar.transport import Bus, reliable
+from bar.topics import JOY
+from bar.transport import Bus
 
 log = logging.getLogger(__name__)
 
-JOY_TOPIC = "/joy"
 
 # linux/input-event-codes.h (kernel ABI), so that mapping needs no evdev.
 EV_SYN, EV_KEY, EV_ABS = 0x00, 0x01, 0x03
@@ -238,7 +238,7 @@ class GamepadPublisher:
         self.opener = opener
         self.reopen_s = reopen_s
         self.on_event = on_event or (lambda message: log.warning("%s", message))
-        self._pub = bus.publisher(JOY_TOPIC, reliable(10))
+        self._pub = bus.publisher(JOY.name, JOY.qos)
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.connected = threading.Event()

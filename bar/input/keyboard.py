@@ -30,6 +30,7 @@ from collections.abc import Callable
 from typing import Any
 
 from bar.errors import BarError
+from bar.topics import mode_trigger
 from bar.transport import Bus
 
 KEYS: dict[str, str] = {
@@ -123,7 +124,7 @@ class KeyboardIntents:
     def press(self, intent: str) -> None:
         """Send one intent through its trigger service and say what happened."""
         try:
-            result = self.bus.call(f"/bar/mode/{intent}")
+            result = self.bus.call(mode_trigger(intent))
         except LookupError as exc:
             self.results.append((intent, False, str(exc)))
             self.say(f"key: {intent}: {exc}")

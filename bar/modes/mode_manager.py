@@ -33,19 +33,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bar.modes.params import ModeManagerParams
 from bar.control import ControllerManager, FallbackEvent, Strictness, SwitchResult
 from bar.modes.joy import JoyDecoder
 from bar.modes.machine import ModeChart, Outcome
+from bar.modes.params import ModeManagerParams
 from bar.modes.spec import FALLBACK, SAFETY_FAULT, Chart, Intent
 from bar.msgs import ControlMode, Header, Joy, SafetyStatus, StandbyState
-from bar.transport import Bus, latched, reliable
+from bar.topics import CONTROL_MODE, CONTROLLER_STATE, JOY, mode_trigger
+from bar.transport import Bus
 
 log = logging.getLogger(__name__)
 
-JOY_TOPIC = "/joy"
-CONTROL_MODE_TOPIC = "/control_mode"
-TRIGGER_PREFIX = "/bar/mode/"
 TRIGGER_TIMEOUT_S = 2.0
 INTENTS = tuple(i.value for i in Intent)
 MAX_JOY_BUTTONS = 64
@@ -125,11 +123,11 @@ class ModeManager:
         self._pending_lock = threading.Lock()
         self._standby_finished = False
         self._safety_ok = True
-        self._joy_sub = bus.subscribe(JOY_TOPIC, qos=reliable(10))
+        self._joy_sub = bus.subscribe(JOY.name, qos=JOY.qos)
         self._standby_sub = bus.subscribe(
-            params.standby_state_topic, self._on_standby_state, latched()
+            params.standby_state_topic, self._on_standby_state, CONTROLLER_STATE.qos
         )
-        self._mode_pub = bus.publisher(CONTROL_MODE_TOPIC, reliable(1))
+        self._mode_pub = bus.publisher(CONTROL_MODE.name, CONTROL_MODE.qos)
         self._warned_short_joy = False
         self.rejected_inputs: Counter[str] = Counter()
         """Per topic, input messages dropped as malformed (see the module docstring)."""
@@ -137,7 +135,7 @@ class ModeManager:
         self.joy_lost = False
         """Whether a pad that was publishing has gone quiet for ``joy.lost_timeout_s``."""
         for intent in INTENTS:
-            bus.advertise(TRIGGER_PREFIX + intent, self._trigger_service(intent))
+            bus.advertise(mode_trigger(intent), self._trigger_service(intent))
         self.halted = ""
         """Why the mode manager was stopped by its supervisor (empty while it runs)."""
 
@@ -242,7 +240,7 @@ class ModeManager:
     def _on_joy(self, msg: Joy, time: float) -> None:
         why = joy_problem(msg)
         if why:
-            self._reject(JOY_TOPIC, why)
+            self._reject(JOY.name, why)
             return
         self._last_joy = time
         if self.joy_lost:

@@ -12,6 +12,7 @@ from typing import Annotated, Any, Literal
 from pydantic import Field, model_validator
 
 from bar.spec import StrictSpec
+from bar.topics import CONTROLLER_MANAGER_NAMESPACE, STANDBY_STATE
 
 DEFAULT_CHART = "../statecharts/mode_manager.yaml"
 Button = Annotated[int, Field(ge=0, le=255)]
@@ -67,12 +68,13 @@ class ModeManagerParams(StrictSpec):
         default=50.0, ge=1, le=1000,
         description="Timer rate, Hz, [1, 1000] (and at most the control rate).",
     )
-    controller_manager: str = Field(default="/controller_manager", description="CM namespace.")
+    controller_manager: str = Field(default=CONTROLLER_MANAGER_NAMESPACE,
+                                    description="CM namespace.")
     statechart: str = Field(
         default=DEFAULT_CHART, description="The chart file, relative to the robot file."
     )
     standby_state_topic: str = Field(
-        default="/standby_controller/state", description="bar: where StandbyState comes from."
+        default=STANDBY_STATE.name, description="bar: where StandbyState comes from."
     )
     joy: JoyBindings = Field(default_factory=JoyBindings)
 

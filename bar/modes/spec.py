@@ -32,9 +32,9 @@ from typing import Literal
 
 from pydantic import Field, ValidationError
 
+from bar.errors import ConfigError, Problem
 from bar.files.pydantic_errors import validation_problems
 from bar.files.yaml_source import Positions, format_path, load_yaml, parse_yaml
-from bar.errors import ConfigError, Problem
 from bar.spec import StrictSpec
 
 ANY = "any"

@@ -4,7 +4,7 @@
 comes from:
 
 * **in simulation** — :func:`sim_base_state_hook` publishes :class:`BaseState` on
-  :data:`SIM_BASE_STATE_TOPIC` every tick from MuJoCo's floating base (the free joint's
+  :data:`bar.topics.SIM_BASE_STATE` every tick from MuJoCo's floating base (the free joint's
   linear velocity rotated into the base body's frame: IsaacLab's and mjlab's
   ``root_lin_vel_b``);
 * **on a robot** — a state estimator publishes :class:`BaseState` on a topic the
@@ -23,9 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bar.msgs import Header
-
-SIM_BASE_STATE_TOPIC = "/sim/base_state"
-"""Where a simulated floating base publishes its state."""
+from bar.topics import SIM_BASE_STATE
 
 
 @dataclass(slots=True)
@@ -39,7 +37,7 @@ class BaseState:
 
 def base_state_source(topic: str | None) -> str:
     """The topic a policy reads its base state from: ``topic``, else the simulator's."""
-    return topic or SIM_BASE_STATE_TOPIC
+    return topic or SIM_BASE_STATE.name
 
 
 def missing_base_state(topic: str | None) -> str:
@@ -49,7 +47,7 @@ def missing_base_state(topic: str | None) -> str:
                 f"{topic} (params.base_state_topic): start the state estimator first")
     return ("the policy observes base_linear_velocity, which needs the base's linear "
             f"velocity: a floating-base MuJoCo simulation publishes it on "
-            f"{SIM_BASE_STATE_TOPIC}; on a robot set params.base_state_topic to your state "
+            f"{SIM_BASE_STATE.name}; on a robot set params.base_state_topic to your state "
             "estimator's topic (bar.policy.base_state.BaseState messages)")
 
 
@@ -68,9 +66,7 @@ def sim_base_state_hook(bus: Any, hardware: Any) -> Callable[[float], None] | No
         return None
     dof = int(model.jnt_dofadr[joint])
     qpos = int(model.jnt_qposadr[joint])
-    from bar.transport import reliable
-
-    publisher = bus.publisher(SIM_BASE_STATE_TOPIC, reliable(1))
+    publisher = bus.publisher(SIM_BASE_STATE.name, SIM_BASE_STATE.qos)
 
     def publish(t: float) -> None:
         if not publisher.has_subscribers:

@@ -59,8 +59,8 @@ def deploy_yaml_beside(onnx_path: Path) -> Path | None:
 
 def read_deploy_yaml(path: Path, robot_joints: Sequence[str]) -> MetadataReading:
     """Read ``path`` against the robot's joints (SDK order); problems name the key."""
-    from bar.files.yaml_source import load_yaml
     from bar.errors import ConfigError
+    from bar.files.yaml_source import load_yaml
 
     reading = MetadataReading(None, SOURCE)
     try:

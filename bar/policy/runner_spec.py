@@ -16,13 +16,14 @@ from bar.policy.errors import PolicyError
 from bar.policy.inputs import PolicyInputsSpec
 from bar.policy.runner_types import DEFAULT_RUNNER, check_runner_type
 from bar.spec import StrictSpec
+from bar.topics import IMU, JOINT_STATES, PIANO_KEY_STATES
 
 
 class PianoSpec(StrictSpec):
     """Where the piano runner learns which keys are down."""
 
     key_state_topic: str = Field(
-        default="/piano/key_states",
+        default=PIANO_KEY_STATES.name,
         description="JointState of the keys: name key_<MIDI note>, position the depression.",
     )
     key_name_prefix: str = Field(default="key_", description="Key joint names: prefix + note.")
@@ -46,8 +47,8 @@ class PolicyRunnerSpec(StrictSpec):
                                description="ONNX file, relative to the robot file.")
     controller: str = Field(default="remote_policy_controller",
                             description="The RemotePolicyController that executes it.")
-    joint_state_topic: str = "/lite/joint_states"
-    imu_topic: str = "/imu/data"
+    joint_state_topic: str = JOINT_STATES.name
+    imu_topic: str = IMU.name
     inputs: PolicyInputsSpec = Field(default_factory=PolicyInputsSpec)
     piano: PianoSpec = Field(default_factory=PianoSpec)
 

@@ -17,8 +17,7 @@ from bar.policy.checks import robot_problems, tick_problem
 from bar.policy.engine import joint_map
 from bar.policy.errors import PolicyError
 from bar.policy.readers import MetadataReading
-
-CONTROL_MODE_TOPIC = "/control_mode"
+from bar.topics import CONTROL_MODE, CONTROLLER_COMMAND, IMU, JOINT_STATES
 
 
 @dataclass(frozen=True)
@@ -37,14 +36,14 @@ class RunnerTarget:
     """The robot's joint limits (every joint, not only the controller's)."""
     base_dir: Path
     """Where relative paths in the runner's inputs start (the robot file's directory)."""
-    joint_state_topic: str = "/lite/joint_states"
-    imu_topic: str = "/imu/data"
-    control_mode_topic: str = CONTROL_MODE_TOPIC
+    joint_state_topic: str = JOINT_STATES.name
+    imu_topic: str = IMU.name
+    control_mode_topic: str = CONTROL_MODE.name
 
     @property
     def command_topic(self) -> str:
         """Where the controller reads MITCommand."""
-        return f"/{self.controller}/command"
+        return CONTROLLER_COMMAND.of(self.controller).name
 
     def topics_in(self) -> list[str]:
         """Topics every runner reads (what a bridge must bring in)."""

@@ -10,6 +10,7 @@ import numpy as np
 
 from bar.errors import BarError
 from bar.record.reader import read_recording
+from bar.topics import CONTROL_MODE, JOINT_COMMANDS, JOINT_STATES
 
 MODE_COLOURS = {
     "zero_torque": "#bdbdbd",
@@ -67,8 +68,8 @@ def plot_recording(
     from matplotlib.patches import Patch
 
     data = read_recording(path)
-    t_q, q, names = _series(data.get("/lite/joint_states", []), "position")
-    t_r, ref, ref_names = _series(data.get("/lite/joint_commands", []), "position")
+    t_q, q, names = _series(data.get(JOINT_STATES.name, []), "position")
+    t_r, ref, ref_names = _series(data.get(JOINT_COMMANDS.name, []), "position")
     if not len(t_q):
         raise PlotError(f"{path} has no /lite/joint_states to plot")
     if joints:
@@ -82,7 +83,7 @@ def plot_recording(
             spread = spread + np.nan_to_num(np.nanmax(ref, axis=0) - np.nanmin(ref, axis=0))
         chosen = sorted(np.argsort(-spread)[:max_joints].tolist())
     end = float(max(t_q[-1], t_r[-1] if len(t_r) else 0.0))
-    bands = mode_bands(data.get("/control_mode", []), end)
+    bands = mode_bands(data.get(CONTROL_MODE.name, []), end)
     rows = (len(chosen) + 1) // 2
     fig, axes = plt.subplots(rows, 2, figsize=(13, 2.3 * rows + 0.8), sharex=True, squeeze=False)
     colours: dict[str, str] = {}

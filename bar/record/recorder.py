@@ -19,11 +19,19 @@ from bar.msgs import Header, MITCommand
 from bar.record.reader import RecordingError
 from bar.record.schemas import SCHEMA_OF, SCHEMAS, encode
 from bar.runtime.loop import ControlLoop
+from bar.topics import (
+    CONTROL_MODE,
+    IMU,
+    JOINT_COMMANDS,
+    JOINT_STATES,
+    SAFETY_STATUS,
+    STANDBY_STATE,
+)
 
-COMMANDS_TOPIC = "/lite/joint_commands"
-HIGH_RATE = {"/lite/joint_states", "/imu/data", COMMANDS_TOPIC}
-TOPICS = ("/lite/joint_states", COMMANDS_TOPIC, "/imu/data", "/control_mode", "/safety_status",
-          "/standby_controller/state")
+COMMANDS_TOPIC = JOINT_COMMANDS.name
+HIGH_RATE = {JOINT_STATES.name, IMU.name, COMMANDS_TOPIC}
+TOPICS = (JOINT_STATES.name, COMMANDS_TOPIC, IMU.name, CONTROL_MODE.name, SAFETY_STATUS.name,
+          STANDBY_STATE.name)
 
 
 class McapRecorder:

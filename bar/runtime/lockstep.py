@@ -33,7 +33,7 @@ from typing import Any
 from bar.control import LifecycleState
 from bar.policy.checks import policy_step
 from bar.runtime.stack import Stack
-from bar.transport import reliable
+from bar.topics import CONTROLLER_COMMAND
 
 log = logging.getLogger(__name__)
 
@@ -67,7 +67,8 @@ class RemoteLockstep:
         self._cond = threading.Condition()
         self._last_grid: int | None = None
         self._lost = False
-        self._sub = stack.bus.subscribe(f"/{controller}/command", self._on_command, reliable(4))
+        command = CONTROLLER_COMMAND.of(controller)
+        self._sub = stack.bus.subscribe(command.name, self._on_command, command.qos)
 
     def _on_command(self, msg: Any) -> None:
         stamp = float(getattr(getattr(msg, "header", None), "stamp", -math.inf))

@@ -21,9 +21,8 @@ from bar.control import EFFORT, POSITION, VELOCITY, FallbackEvent, Strictness
 from bar.msgs import ControlMode, Header, Imu
 from bar.runtime.clock import SimClock
 from bar.runtime.stack import Stack, activate_startup_controllers
-from bar.transport import latched, reliable
+from bar.topics import CONTROL_MODE, IMU
 
-IMU_TOPIC = "/imu/data"
 log = logging.getLogger(__name__)
 
 TickHook = Callable[[float], None]
@@ -42,8 +41,8 @@ class ControlLoop:
         self.fallbacks: list[FallbackEvent] = []
         self.mode_manager_failure: str = ""
         """Why the mode manager was stopped (empty while it runs)."""
-        self._imu_pub = stack.bus.publisher(IMU_TOPIC, reliable(1))
-        self._failure_pub = stack.bus.publisher("/control_mode", latched())
+        self._imu_pub = stack.bus.publisher(IMU.name, IMU.qos)
+        self._failure_pub = stack.bus.publisher(CONTROL_MODE.name, CONTROL_MODE.qos)
         self._states = stack.manager.table.states
         self._started = False
         self._simulated = hasattr(stack.hardware, "step")

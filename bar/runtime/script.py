@@ -25,6 +25,7 @@ from bar.errors import BarError
 from bar.modes.spec import Intent
 from bar.msgs import Header, Joy
 from bar.runtime.stack import Stack
+from bar.topics import JOY, mode_trigger
 
 log = logging.getLogger(__name__)
 INTENTS = tuple(i.value for i in Intent)
@@ -118,7 +119,7 @@ class ScriptRunner:
 
     def __post_init__(self) -> None:
         bus = self.stack.bus
-        self._joy = bus.publisher("/joy")
+        self._joy = bus.publisher(JOY.name, JOY.qos)
         self._release_states = release_states(self.stack)
 
     @property
@@ -144,7 +145,7 @@ class ScriptRunner:
     def _perform(self, event: ScriptEvent, t: float) -> str:
         stack = self.stack
         if event.action == "intent":
-            result = stack.bus.call(f"/bar/mode/{event.arg}")
+            result = stack.bus.call(mode_trigger(event.arg))
             return str(result.message)
         if event.action == "joy":
             held = [1 if i in event.buttons else 0 for i in range(JOY_BUTTONS)]

@@ -16,8 +16,7 @@ from dataclasses import dataclass
 from bar.msgs import DiagnosticArray, DiagnosticStatus, Header, Level
 from bar.runtime.loop import ControlLoop
 from bar.runtime.pacer import Pacer, PacerStats, gc_paused
-from bar.transport import reliable
-from bar.transport.diagnostics import DIAGNOSTICS_TOPIC
+from bar.topics import DIAGNOSTICS
 
 
 @dataclass(frozen=True, slots=True)
@@ -45,7 +44,7 @@ class WallClockRun:
         self.duration = duration
         self.after_tick = after_tick
         self.diagnostics_period = diagnostics_period_s
-        self._pub = loop.stack.bus.publisher(DIAGNOSTICS_TOPIC, reliable(10))
+        self._pub = loop.stack.bus.publisher(DIAGNOSTICS.name, DIAGNOSTICS.qos)
         self._overruns_seen = 0
 
     def run(self) -> WallRunResult:

@@ -21,9 +21,8 @@ from bar.control import JointLimits
 from bar.hardware.base import HardwareState
 from bar.msgs import Fault, FaultKind, Header, SafetyStatus
 from bar.safety.spec import SafetySpec
-from bar.transport import Bus, latched
-
-SAFETY_TOPIC = "/safety_status"
+from bar.topics import SAFETY_STATUS
+from bar.transport import Bus
 
 
 def tilt_from_quaternion(w: float, x: float, y: float, z: float) -> float:
@@ -62,7 +61,7 @@ class SafetyMonitor:
         self._timeout = spec.state_timeout_ms / 1000.0
         self._publish_every = 1.0 / spec.publish_rate_hz
         self._next_publish = 0.0
-        self._pub = bus.publisher(SAFETY_TOPIC, latched())
+        self._pub = bus.publisher(SAFETY_STATUS.name, SAFETY_STATUS.qos)
         self._ok = SafetyStatus(ok=True, message="ok")
         self.status = self._ok
         self.injected: dict[str, Fault] = {}

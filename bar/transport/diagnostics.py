@@ -13,8 +13,6 @@ from typing import Any
 
 from bar.msgs import DiagnosticStatus, Level
 
-DIAGNOSTICS_TOPIC = "/diagnostics"
-
 
 def transport_status(name: str, counters: dict[str, Any]) -> DiagnosticStatus:
     """A bridge's counters (``ZenohBridge.counters()``) as one status.

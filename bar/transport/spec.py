@@ -25,21 +25,12 @@ from typing import Annotated
 from pydantic import Field, field_validator, model_validator
 
 from bar.spec import StrictSpec
+from bar.topics import STACK_PUBLISHES, STACK_SUBSCRIBES
 from bar.transport.codec import MAX_PAYLOAD_BYTES, MESSAGE_TYPES
 from bar.transport.security import AccessRule, AuthSpec
 from bar.transport.topics import topic_types
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7448"
-STACK_PUBLISHES = (
-    "/lite/joint_states",
-    "/imu/data",
-    "/control_mode",
-    "/safety_status",
-    "/standby_controller/state",
-)
-"""Topics the stack sends to Zenoh by default."""
-STACK_SUBSCRIBES = ("/remote_policy_controller/command", "/joy")
-"""Topics the stack takes from Zenoh by default."""
 _ENDPOINT = re.compile(r"^[a-z0-9]+/\S+$")
 _PORT = re.compile(r":(\d+)$")
 """The port of an endpoint ``proto/host:port`` (Zenoh options after ``#`` removed)."""

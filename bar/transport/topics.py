@@ -2,7 +2,7 @@
 
 A bridge delivers a sample from Zenoh only if it is of its topic's type (anything else is
 dropped and counted, see :mod:`bar.transport.zenoh_bridge`). The topics bar itself uses
-are known here; a robot file names the type of any other subscribed topic in
+are declared in :mod:`bar.topics`; a robot file names the type of any other subscribed topic in
 ``transport.types``.
 """
 
@@ -10,18 +10,11 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 
+from bar.topics import TOPICS
 from bar.transport.codec import MESSAGE_TYPES
 
 KNOWN_TOPIC_TYPES: dict[str, str] = {
-    "/lite/joint_states": "JointState",
-    "/joint_states": "JointState",
-    "/piano/key_states": "JointState",
-    "/imu/data": "Imu",
-    "/joy": "Joy",
-    "/remote_policy_controller/command": "MITCommand",
-    "/standby_controller/state": "StandbyState",
-    "/safety_status": "SafetyStatus",
-    "/control_mode": "ControlMode",
+    t.name: t.type for t in TOPICS if t.type in MESSAGE_TYPES
 }
 """Topic → message type name, for the topics bar's own nodes publish and read."""
 

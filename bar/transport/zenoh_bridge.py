@@ -46,6 +46,8 @@ from typing import Any
 
 from bar.errors import BarError
 from bar.msgs import DiagnosticArray
+from bar.qos import reliable
+from bar.topics import DIAGNOSTICS
 from bar.transport.bus import Bus, Subscription
 from bar.transport.codec import (
     MAX_PAYLOAD_BYTES,
@@ -56,8 +58,7 @@ from bar.transport.codec import (
     encode_reply,
     message_type,
 )
-from bar.transport.diagnostics import DIAGNOSTICS_TOPIC, transport_status
-from bar.qos import reliable
+from bar.transport.diagnostics import transport_status
 from bar.transport.security import AccessRule, AuthSpec, access_control, apply_auth
 from bar.transport.spec import TransportSpec
 from bar.transport.topics import topic_types
@@ -228,8 +229,8 @@ class ZenohBridge:
                 self._zenoh_objects.append(session.declare_queryable(
                     service_key(self.prefix, name), self._on_query(name)))
         if self.diagnostics:
-            self._subs.append(self.bus.subscribe(DIAGNOSTICS_TOPIC, self._on_diagnostics,
-                                                 reliable()))
+            self._subs.append(self.bus.subscribe(DIAGNOSTICS.name, self._on_diagnostics,
+                                                 DIAGNOSTICS.qos))
         return self
 
     def _open_error(self, text: str) -> str:
@@ -319,7 +320,7 @@ class ZenohBridge:
         """The loop published its /diagnostics: publish the transport's alongside."""
         if any(s.name == TRANSPORT_STATUS for s in array.status):
             return  # ours (publishing below calls back here)
-        self.bus.publisher(DIAGNOSTICS_TOPIC).publish(
+        self.bus.publisher(DIAGNOSTICS.name, DIAGNOSTICS.qos).publish(
             DiagnosticArray(array.header, [transport_status(TRANSPORT_STATUS, self.counters())]))
 
     # ---------------------------------------------------------------- services

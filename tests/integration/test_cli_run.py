@@ -18,7 +18,7 @@ from bar.msgs import DiagnosticArray
 from bar.runtime import ControlLoop, WallClock, build_stack
 from bar.runtime.pacer import Pacer
 from bar.runtime.wall import WallClockRun
-from bar.transport.diagnostics import DIAGNOSTICS_TOPIC
+from bar.topics import DIAGNOSTICS
 from bar.validation import validate_path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -156,7 +156,7 @@ def test_a_motor_going_silent_mid_run_drops_the_robot_to_damping() -> None:
 
 def test_diagnostics_are_published_once_a_second() -> None:
     stack = _stack_on_can()
-    sub = stack.bus.subscribe(DIAGNOSTICS_TOPIC)
+    sub = stack.bus.subscribe(DIAGNOSTICS.name)
     loop = ControlLoop(stack)
     try:
         result = WallClockRun(loop, Pacer(loop.period), duration=1.3).run()

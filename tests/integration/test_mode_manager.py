@@ -20,9 +20,10 @@ from bar.control import DAMPING, STIFFNESS, ControllerRegistry, ReturnType
 from bar.controllers import BUILTIN_CONTROLLERS
 from bar.hardware import MockHardware, MockHardwareSpec
 from bar.modes import mode_manager as mode_manager_module
-from bar.modes.mode_manager import CONTROL_MODE_TOPIC, TRIGGER_PREFIX, ModeManager
+from bar.modes.mode_manager import ModeManager
 from bar.msgs import ControlMode, Header, Joy, StandbyState
 from bar.runtime import ControlLoop, Stack, build_stack
+from bar.topics import CONTROL_MODE, MODE_TRIGGER_PREFIX
 from bar.transport import reliable
 from bar.validation import validate_path
 
@@ -249,10 +250,10 @@ def test_operator_session_with_triggers(rig: Rig) -> None:
 
 def test_trigger_services_on_the_bus(rig: Rig) -> None:
     bus = rig.stack.bus
-    assert {TRIGGER_PREFIX + i for i in ("damp", "load", "start_remote", "start_locomotion",
+    assert {MODE_TRIGGER_PREFIX + i for i in ("damp", "load", "start_remote", "start_locomotion",
                                          "quit")} <= set(bus.services())
-    assert bus.call(TRIGGER_PREFIX + "damp").success
-    answer = bus.call(TRIGGER_PREFIX + "start_remote")
+    assert bus.call(MODE_TRIGGER_PREFIX + "damp").success
+    answer = bus.call(MODE_TRIGGER_PREFIX + "start_remote")
     assert (answer.success, answer.message) == (
         False, "start_remote refused: no start_remote transition from damping")
 
@@ -303,7 +304,7 @@ def test_running_mode_manager_accepts_start_after_standby_finished_while_it_wait
 
 # ---------------------------------------------------------------- telemetry
 def test_control_mode_is_published_at_tick_rate_with_state_and_refusals(rig: Rig) -> None:
-    sub = rig.stack.bus.subscribe(CONTROL_MODE_TOPIC, qos=reliable(10_000))
+    sub = rig.stack.bus.subscribe(CONTROL_MODE.name, qos=reliable(10_000))
     rig.mm.trigger("damp")
     rig.mm.trigger("start_remote")  # refused: recorded as the last refused intent
     sub.take()
@@ -499,7 +500,7 @@ def test_mode_manager_crash_leaves_the_loop_running_on_a_soft_controller(
 ) -> None:
     if state != "zero_torque":
         rig.to(state)
-    sub = rig.stack.bus.subscribe(CONTROL_MODE_TOPIC, qos=reliable(1000))
+    sub = rig.stack.bus.subscribe(CONTROL_MODE.name, qos=reliable(1000))
 
     def boom(_: float) -> None:
         raise RuntimeError("injected mode manager crash")

@@ -32,7 +32,8 @@ from bar.policy.runner_spec import PolicyRunnerSpec
 from bar.policy.runner_target import RunnerTarget
 from bar.policy.song import KeyPressTracker, MidiSong
 from bar.runtime.runner.policy import PolicyRunner
-from bar.transport import Bus, reliable
+from bar.topics import PIANO_KEY_STATES
+from bar.transport import Bus
 
 log = logging.getLogger(__name__)
 
@@ -62,7 +63,8 @@ class PianoPolicyRunner(PolicyRunner):
         self._goal = np.zeros(song.keys)
         self._last_score_report = -math.inf
         piano = spec.piano
-        self._subs.append(bus.subscribe(piano.key_state_topic, self.on_key_state, reliable(10)))
+        self._subs.append(bus.subscribe(piano.key_state_topic, self.on_key_state,
+                                        PIANO_KEY_STATES.qos))
 
     def topics_in(self) -> list[str]:
         return [*super().topics_in(), self.spec.piano.key_state_topic]

@@ -57,6 +57,7 @@ from bar.policy.onnx_model import OnnxPolicyModel
 from bar.policy.runner_spec import PolicyRunnerSpec
 from bar.policy.runner_target import RunnerTarget, target_problems
 from bar.policy.runners import RunnerInterface
+from bar.topics import CONTROLLER_COMMAND, IMU, JOINT_STATES
 from bar.transport import Bus, RealtimeBuffer, reliable
 
 log = logging.getLogger(__name__)
@@ -129,10 +130,11 @@ class PolicyRunner(RunnerInterface):
         self._zeros = np.zeros(len(self.joints))
         self._last_report: dict[str, float] = {}
         self.imu: RealtimeBuffer[Imu] = RealtimeBuffer()
-        self._pub = bus.publisher(self.command_topic, reliable(4))
+        self._pub = bus.publisher(self.command_topic, CONTROLLER_COMMAND.qos)
         self._subs = [
-            bus.subscribe(target.joint_state_topic, self.on_joint_state, reliable(10)),
-            bus.subscribe(target.imu_topic, self.imu.write, reliable(1)),
+            bus.subscribe(target.joint_state_topic, self.on_joint_state, JOINT_STATES.qos),
+            bus.subscribe(target.imu_topic, self.imu.write, IMU.qos),
+            # Volatile, not CONTROL_MODE.qos: the runner acts on what the stack says from now on.
             bus.subscribe(target.control_mode_topic, self.on_control_mode, reliable(1)),
         ]
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 from pydantic import ValidationError
 
-from bar.modes.params import JoyBindings, ModeManagerParams
 from bar.modes.joy import JoyDecoder, binding_problems
+from bar.modes.params import JoyBindings, ModeManagerParams
 
 A, B, X, Y, L1, R1, BACK = 0, 1, 2, 3, 4, 5, 6
 PAD = 11

@@ -9,11 +9,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from bar.policy.base_state import SIM_BASE_STATE_TOPIC, BaseState, sim_base_state_hook
+from bar.policy.base_state import BaseState, sim_base_state_hook
 from bar.policy.deploy_yaml import read_deploy_yaml
 from bar.policy.metadata import ObservationTermSpec
 from bar.policy.readers import read_metadata
 from bar.policy.terms import Frame, TermContext, build_term
+from bar.topics import SIM_BASE_STATE
 from bar.transport import Bus
 
 from .policy_files import JOINTS, linear, save
@@ -212,7 +213,7 @@ def test_sim_base_state_is_the_free_joints_velocity_in_the_base_frame() -> None:
     mujoco.mj_forward(sim.model, sim.data)
     bus = Bus()
     got: list[BaseState] = []
-    bus.subscribe(SIM_BASE_STATE_TOPIC, got.append)
+    bus.subscribe(SIM_BASE_STATE.name, got.append)
     hook = sim_base_state_hook(bus, sim)
     assert hook is not None
     hook(0.5)

@@ -9,7 +9,8 @@ import pytest
 from bar.control import JointLimits
 from bar.hardware.base import HardwareState
 from bar.msgs import FaultKind, SafetyStatus
-from bar.safety import SAFETY_TOPIC, SafetyMonitor, SafetySpec, tilt_from_quaternion
+from bar.safety import SafetyMonitor, SafetySpec, tilt_from_quaternion
+from bar.topics import SAFETY_STATUS
 from bar.transport import Bus, latched, reliable
 
 NAMES = ("hip", "knee", "ankle")
@@ -279,7 +280,7 @@ def test_publishes_on_change_and_at_publish_rate(bus: Bus) -> None:
     monitor = make(bus, publish_rate_hz=10.0)
     got: list[SafetyStatus] = []
     stamps: list[float] = []
-    bus.subscribe(SAFETY_TOPIC, lambda m: (got.append(m), stamps.append(m.header.stamp)),
+    bus.subscribe(SAFETY_STATUS.name, lambda m: (got.append(m), stamps.append(m.header.stamp)),
                   reliable(100))
     s = fresh_state()
     ticks = 500  # 1 s at 500 Hz, all ok
@@ -311,7 +312,7 @@ def test_status_is_latched_for_late_subscribers(bus: Bus) -> None:
     s.effort[0] = 99.0
     monitor.check(0.0, s)
     late: list[SafetyStatus] = []
-    bus.subscribe(SAFETY_TOPIC, late.append, latched())
+    bus.subscribe(SAFETY_STATUS.name, late.append, latched())
     assert len(late) == 1
     assert not late[0].ok and late[0].faults[0].kind is FaultKind.EFFORT_LIMIT
-    assert bus.latest(SAFETY_TOPIC) is late[0]
+    assert bus.latest(SAFETY_STATUS.name) is late[0]
