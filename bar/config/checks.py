@@ -6,7 +6,6 @@ Every check adds :class:`~bar.errors.Problem` s and carries on, so one run of
 
 from __future__ import annotations
 
-import difflib
 import math
 from typing import Any
 
@@ -20,6 +19,7 @@ from bar.controllers.params import DEFER_CHECKS, ControllerParams
 from bar.errors import Problem
 from bar.files.pydantic_errors import validation_problems
 from bar.files.yaml_source import KeyPath, Positions, format_path
+from bar.suggest import did_you_mean
 from bar.transport import Bus
 
 CM_PATH: KeyPath = ("controller_manager",)
@@ -38,14 +38,6 @@ class Checker:
         self.problems.append(
             Problem(self.positions.lookup(path), format_path(self.positions.written(path)), message)
         )
-
-
-def _closest(name: str, known: list[str]) -> str:
-    """``; did you mean 'x'?`` for a near miss (a typo, or a name given only in part)."""
-    close = difflib.get_close_matches(name, known, n=1, cutoff=0.7)
-    if not close:
-        close = [k for k in known if name and name in k][:1]
-    return f"; did you mean {close[0]!r}?" if close else ""
 
 
 def check_robot_joints(checker: Checker, raw_robot: Any) -> None:
@@ -119,7 +111,7 @@ def _check_against_robot(
         if joint not in joints:
             checker.add(
                 (*base, "joints", i),
-                f"joint {joint!r} is not a joint of robot {robot.name}{_closest(joint, names)}",
+                f"joint {joint!r} is not a joint of robot {robot.name}{did_you_mean(joint, names)}",
             )
     n = len(params.joints)
     for key, values in params.poses().items():
@@ -267,7 +259,8 @@ def check_controller_manager(
             if fb == name:
                 checker.add(path, f"{name} lists itself as a fallback controller")
             elif fb not in cm.controllers:
-                checker.add(path, f"fallback controller {fb!r} is not defined{_closest(fb, names)}")
+                checker.add(path, f"fallback controller {fb!r} is not defined"
+                                  f"{did_you_mean(fb, names)}")
     startup = startup_controllers(cm, params, registry, robot)
     if cm.startup_controllers is None:
         if DEFAULT_STARTUP not in cm.controllers:
@@ -290,7 +283,7 @@ def check_controller_manager(
         if name not in cm.controllers:
             checker.add(
                 (*CM_PATH, "startup_controllers", i),
-                f"startup controller {name!r} is not defined{_closest(name, names)}",
+                f"startup controller {name!r} is not defined{did_you_mean(name, names)}",
             )
         elif cm.controllers[name].type and (
             kind := registry.kind_or_stiff(cm.controllers[name].type)

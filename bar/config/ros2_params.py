@@ -17,11 +17,11 @@ into the ROS file.
 
 from __future__ import annotations
 
-import difflib
 from typing import Any, NamedTuple
 
 from bar.errors import Problem
 from bar.files.yaml_source import KeyPath, Positions, format_path
+from bar.suggest import closest
 
 ROS_KEY = "ros__parameters"
 CM_ENTRY_KEYS = ("type", "fallback_controllers")
@@ -100,8 +100,8 @@ def import_ros2_parameters(
         entry: dict[str, Any] = {}
         for k, v in value.items():
             if k not in CM_ENTRY_KEYS:
-                close = difflib.get_close_matches(k, CM_ENTRY_KEYS, n=1)
-                hint = f"did you mean {close[0]!r}? " if close else ""
+                close = closest(k, CM_ENTRY_KEYS)
+                hint = f"did you mean {close!r}? " if close else ""
                 problem(
                     (*cm_path, key, k),
                     f"unknown key {k!r}; {hint}a controller entry takes only type and "

@@ -13,12 +13,12 @@ validator and the supervisor tell soft from stiff.
 
 from __future__ import annotations
 
-import difflib
 import importlib.metadata
 import logging
 
 from bar.control.controller import ControllerInterface, ControllerKind
 from bar.errors import BarError
+from bar.suggest import closest, did_you_mean
 
 ENTRY_POINT_GROUP = "bar.controllers"
 log = logging.getLogger(__name__)
@@ -28,12 +28,11 @@ class UnknownControllerType(BarError):
     """No controller type of that name; the message names the closest known ones."""
 
     def __init__(self, type_name: str, known: list[str]) -> None:
-        close = difflib.get_close_matches(type_name, known, n=1, cutoff=0.4)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
-        super().__init__(f"unknown controller type {type_name!r}{hint} Known types: {known}")
+        super().__init__(f"unknown controller type {type_name!r}{did_you_mean(type_name, known)} "
+                         f"Known types: {known}")
         self.type_name = type_name
         self.known = known
-        self.suggestion = close[0] if close else None
+        self.suggestion = closest(type_name, known)
 
 
 class ControllerRegistry:

@@ -7,7 +7,6 @@ known one.
 
 from __future__ import annotations
 
-import difflib
 import typing
 from collections.abc import Callable
 from typing import Any
@@ -16,6 +15,7 @@ from pydantic import BaseModel, ValidationError
 
 from bar.errors import Problem
 from bar.files.yaml_source import KeyPath, Positions, format_path
+from bar.suggest import did_you_mean
 
 
 def _walk_data(data: Any, loc: KeyPath) -> KeyPath:
@@ -153,8 +153,7 @@ def _message(err: Any, model: type[BaseModel] | None, path: KeyPath) -> str:
         hint = ""
         if parent is not None:
             known = known_keys(parent)
-            close = difflib.get_close_matches(key, known, n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else f"; known: {known}"
+            hint = did_you_mean(key, known) or f"; known: {known}"
         return f"unknown key {key!r}{hint}"
     if kind in _EXPECTED:
         return f"expected {_EXPECTED[kind]}, got {describe(given)}"

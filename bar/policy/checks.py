@@ -8,7 +8,6 @@ same functions serve ``bar validate``, ``bar policy inspect --config``, the cont
 
 from __future__ import annotations
 
-import difflib
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -25,6 +24,7 @@ from bar.policy.observation import ObservationPacker
 from bar.policy.onnx_model import graph_signature, signature_problems
 from bar.policy.readers import MetadataReading
 from bar.policy.terms import TermContext
+from bar.suggest import did_you_mean
 
 TICK_TOLERANCE = 1e-6
 GRID_EPSILON = 1e-6
@@ -70,8 +70,7 @@ def robot_problems(metadata: PolicyMetadata, limits: Sequence[JointLimits], sour
     out: list[str] = []
     for joint in metadata.joint_names:
         if joint not in by_name:
-            close = difflib.get_close_matches(joint, names, n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else ""
+            hint = did_you_mean(joint, names)
             out.append(f"{source} ({where.get('joint_names', 'joint_names')}) names joint "
                        f"{joint!r}, which is not a joint of the robot{hint}")
     for i, joint in enumerate(metadata.joint_names):

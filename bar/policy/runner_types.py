@@ -15,10 +15,10 @@ file's schema can check ``policy_runner.type`` without importing the runners.
 
 from __future__ import annotations
 
-import difflib
 import importlib.metadata
 
 from bar.policy.errors import PolicyError
+from bar.suggest import closest, did_you_mean
 
 RUNNER_ENTRY_POINT_GROUP = "bar.runners"
 DEFAULT_RUNNER = "bar/PolicyRunner"
@@ -33,12 +33,11 @@ class UnknownRunnerType(PolicyError):
     """No runner type of that name; the message names the closest known one."""
 
     def __init__(self, type_name: str, known: list[str]) -> None:
-        close = difflib.get_close_matches(type_name, known, n=1, cutoff=0.4)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
-        super().__init__(f"unknown runner type {type_name!r}{hint} Known types: {known}")
+        super().__init__(f"unknown runner type {type_name!r}{did_you_mean(type_name, known)} "
+                         f"Known types: {known}")
         self.type_name = type_name
         self.known = known
-        self.suggestion = close[0] if close else None
+        self.suggestion = closest(type_name, known)
 
 
 def runner_entry_points() -> dict[str, importlib.metadata.EntryPoint]:

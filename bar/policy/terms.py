@@ -39,7 +39,6 @@ name                       size   values
 
 from __future__ import annotations
 
-import difflib
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
@@ -52,6 +51,7 @@ from numpy.typing import NDArray
 
 from bar.policy.errors import PolicyError
 from bar.policy.metadata import ObservationTermSpec
+from bar.suggest import did_you_mean
 
 ENTRY_POINT_GROUP = "bar.observation_terms"
 F64 = NDArray[np.float64]
@@ -477,8 +477,7 @@ def term_class(name: str) -> type[ObservationTerm]:
     cls = BUILTIN_TERMS.get(name) or _registered.get(name) or _from_entry_points(name)
     if cls is None:
         known = known_terms()
-        close = difflib.get_close_matches(name, known, n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
+        hint = did_you_mean(name, known)
         raise PolicyError(
             f"unknown observation term {name!r}{hint} (known: {', '.join(known)}); add one "
             f"with bar.policy.register_term or the {ENTRY_POINT_GROUP} entry-point group"

@@ -24,7 +24,6 @@ reported on its own; the driver refuses to be created with any of them.
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
@@ -38,6 +37,7 @@ from bar.hardware.mit.mapping import ModelSpec, Motor, MotorSpec, resolve_model,
 from bar.hardware.mit.motors import MotorModel, known_models
 from bar.hardware.mit.sim_motors import SimulationSpec
 from bar.spec import StrictSpec
+from bar.suggest import did_you_mean
 
 if TYPE_CHECKING:
     from bar.hardware.mit.driver import MitCanHardware
@@ -47,14 +47,9 @@ BITS_PER_FRAME = 125
 135 at worst): 1 Mbit/s carries about 8,000 such frames a second."""
 
 
-def _closest(name: str, known: list[str]) -> str:
-    close = difflib.get_close_matches(name, known, n=1, cutoff=0.6)
-    return f"; did you mean {close[0]!r}?" if close else ""
-
-
 def _check_interface(name: str) -> str:
     if name not in VALID_INTERFACES:
-        hint = _closest(name, sorted(VALID_INTERFACES))
+        hint = did_you_mean(name, sorted(VALID_INTERFACES))
         raise ValueError(f"unknown python-can interface {name!r}{hint} "
                          f"(known: {', '.join(sorted(VALID_INTERFACES))})")
     return name
@@ -168,11 +163,11 @@ class MitCanHardwareSpec(StrictSpec):
             first[m.joint] = i
             if m.joint not in index:
                 problems.append(f"{where}: {m.joint!r} is not a robot joint"
-                                + _closest(m.joint, list(index)))
+                                + did_you_mean(m.joint, list(index)))
                 continue
             if resolve_model(m.model, models) is None:
                 problems.append(f"{where}: unknown motor model {m.model!r}"
-                                + _closest(m.model, known_models(models))
+                                + did_you_mean(m.model, known_models(models))
                                 + f" (known: {', '.join(known_models(models))})")
                 continue
             motors.append((i, resolve_motor(m, index[m.joint], models)))
