@@ -1,6 +1,19 @@
 """Everything ``bar validate`` checks, in one place: the robot file, then its statechart.
 
-A path may be a robot file, a ROS 2 controller parameter file, or a statechart file.
+:func:`validate_path` is the whole of it, in this order:
+
+1. the robot file's load (:func:`bar.config.check_file`: read, ROS 2 import, schema, and
+   every ``Phase.FILE`` check registered in :mod:`bar.config.checks`);
+2. on a file that loaded, the ``Phase.LOADED`` checks, which open the files it names
+   (hardware model, ONNX policies, the policy runner's inputs:
+   :func:`bar.config.load.check_loaded`);
+3. its statechart: read, then every chart check against the robot's controllers
+   (:func:`bar.modes.checks.check_chart`). When the robot file is broken, the chart is
+   still checked on its own, so one run shows both.
+
+A path may be a robot file, a ROS 2 controller parameter file (step 1 without a robot), or a
+statechart file (step 3 alone). :func:`load_validated` is the guard every command that runs
+a robot file goes through: it runs :func:`validate_path` and refuses on any problem.
 """
 
 from __future__ import annotations
@@ -10,14 +23,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from bar.config import LoadedConfig, check_file
-from bar.config.bridge_checks import bridged_topic_problems
-from bar.config.checks import Checker, claims_commands
+from bar.config.check_registry import Checker
+from bar.config.load import check_loaded
+from bar.config.schema import claims_commands
 from bar.control import ControllerKind, ControllerRegistry
 from bar.controllers import default_registry
 from bar.errors import ConfigError, Problem
 from bar.files.yaml_source import load_yaml
 from bar.modes.checks import ControllerFacts, check_chart
-from bar.modes.joy import binding_problems
 from bar.modes.params import ModeManagerParams
 from bar.modes.spec import Chart, load_chart
 
@@ -91,20 +104,6 @@ def chart_path(loaded: LoadedConfig) -> Path:
     return loaded.path.parent / loaded.config.mode_manager.statechart
 
 
-def _check_policies(checker: Checker, loaded: LoadedConfig) -> None:
-    """ONNX policies against their controllers, the robot and the control rate."""
-    from bar.config.policy_runner import runner_problems
-    from bar.controllers.rl_policy import RLPolicyParams, onnx_problems
-
-    rate = loaded.config.controller_manager.update_rate
-    for name, params in loaded.params.items():
-        if isinstance(params, RLPolicyParams) and params.policy:
-            for key, message in onnx_problems(params, loaded.path.parent, rate, name):
-                checker.add(("controller_manager", "controllers", name, "params", key), message)
-    for key, message in runner_problems(loaded):
-        checker.add(("policy_runner", key), message)
-
-
 def _is_chart_file(path: Path) -> bool:
     try:
         data, _ = load_yaml(path)
@@ -173,27 +172,7 @@ def validate_path(path: str | Path) -> Report:
     if loaded is None:
         report.problems += _chart_problems_of_broken_file(path)
         return report
-    checker = Checker(loaded.positions)
-    mm = loaded.config.mode_manager
-    for param, message in binding_problems(mm.joy):
-        checker.add(("mode_manager", "joy", param), message)
-    if mm.tick_rate_hz > loaded.config.controller_manager.update_rate:
-        checker.add(("mode_manager", "tick_rate_hz"),
-                    f"tick_rate_hz {mm.tick_rate_hz} is above the control rate "
-                    f"{loaded.config.controller_manager.update_rate}")
-    hardware_problems = getattr(loaded.config.hardware, "problems", None)
-    if hardware_problems is not None:
-        for key, message in hardware_problems(
-            loaded.robot.joint_limits(), loaded.path.parent,
-            loaded.config.controller_manager.update_rate,
-        ):
-            checker.add(("hardware", key), message)
-    _check_policies(checker, loaded)
-    kinds = controller_kinds(
-        {n: s.type for n, s in loaded.config.controller_manager.controllers.items()})
-    for i, message in bridged_topic_problems(loaded.config, kinds, loaded.params):
-        checker.add(("transport", "subscribe", i), message)
-    report.problems += checker.problems
+    report.problems += check_loaded(loaded)
     cpath = chart_path(loaded)
     try:
         report.chart = load_chart(cpath)

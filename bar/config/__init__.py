@@ -1,6 +1,14 @@
-"""The robot file: schema, YAML loading with locations, ROS 2 import, cross-checks."""
+"""The robot file, loaded in a straight line (:mod:`bar.config.load`).
 
-from bar.config.load import LoadedConfig, check_file, load_config
+read (:mod:`bar.files`) → import ROS 2 parameters (:mod:`~bar.config.ros2_merge`, reading
+:mod:`~bar.config.ros2_params`) → schema (:mod:`~bar.config.robot`,
+:mod:`~bar.config.schema`) → cross-checks (registered in :mod:`~bar.config.checks` with
+:func:`~bar.config.check_registry.check`) → build (:mod:`~bar.config.build`, producing
+:class:`~bar.config.loaded.LoadedConfig`).
+"""
+
+from bar.config.load import check_file, load_config
+from bar.config.loaded import LoadedConfig
 from bar.config.robot import (
     ControllerManagerSpec,
     ControllerSpec,

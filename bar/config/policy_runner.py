@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from bar.config.load import LoadedConfig
+from bar.config.loaded import LoadedConfig
 from bar.controllers.remote_policy import RemotePolicyParams
 from bar.policy.errors import PolicyError
 from bar.policy.runner_spec import PolicyRunnerSpec

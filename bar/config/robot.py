@@ -1,9 +1,13 @@
 """The robot file's schema: robot, hardware, controller manager, mode manager, safety.
 
-Only the shape of the file is checked here; checks that relate sections to each other
-(a controller's joints exist in the robot, poses lie inside limits, fallbacks exist) are in
-:mod:`bar.config.checks`, and each controller's ``params`` are validated against that
-controller's own model there too.
+Only the shape of the file is checked here. Each section's model belongs to the package
+that reads it (``mode_manager:`` to :mod:`bar.modes.params`, ``safety:`` to
+:mod:`bar.safety.spec`, ``hardware:`` to :mod:`bar.hardware`, ``transport:`` to
+:mod:`bar.transport.spec`, ``policy_runner:`` to :mod:`bar.policy.runner_spec`); this module
+composes them. Each controller's ``params`` are validated against its type's model in
+:mod:`bar.config.schema`, and checks that relate sections to each other (a controller's
+joints exist in the robot, poses lie inside limits, fallbacks exist) are registered in
+:mod:`bar.config.checks`.
 """
 
 from __future__ import annotations
