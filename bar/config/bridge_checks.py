@@ -6,7 +6,7 @@ peer a second publisher of it: ``/standby_controller/state`` from outside forges
 finished" and unlocks the policy states, ``/safety_status`` from outside says "OK" to every
 reader of it. So a subscribed topic may be none of:
 
-* the topics the stack publishes (:data:`~bar.transport.spec.STACK_PUBLISHES`: joint
+* the topics the stack publishes (:data:`~bar.topics.STACK_PUBLISHES`: joint
   states, IMU, control mode, safety status, standby state), whether or not they are bridged
   out;
 * the mode manager's ``standby_state_topic`` and each standby controller's ``~/state``
