@@ -25,9 +25,9 @@ from bar.cli.validate import DEFAULT_CONFIG
 from bar.errors import BarError, ConfigError
 from bar.modes.spec import Intent
 from bar.policy.command import CMD_VEL_TOPIC, VELOCITY_COMMAND_TOPIC
+from bar.topics import mode_trigger
 from bar.transport import Bus
 
-TRIGGER_PREFIX = "/bar/mode/"
 CMD_VEL = "cmd_vel"
 RESEND_S = 0.2
 
@@ -53,8 +53,8 @@ def transport_of(path: str):  # type: ignore[no-untyped-def]
     """The ``transport:`` section of a robot file, read on its own (defaults if absent)."""
     from pydantic import ValidationError
 
-    from bar.config.pydantic_errors import validation_problems
-    from bar.config.yaml_source import load_yaml
+    from bar.files.pydantic_errors import validation_problems
+    from bar.files.yaml_source import load_yaml
     from bar.transport.spec import TransportSpec, namespace_of
 
     data, positions = load_yaml(Path(path))
@@ -106,12 +106,12 @@ def run(args: argparse.Namespace) -> int:
         finally:
             bridge.close()
     try:
-        reply = bridge.call(TRIGGER_PREFIX + args.intent, timeout=args.timeout)
+        reply = bridge.call(mode_trigger(args.intent), timeout=args.timeout)
     finally:
         bridge.close()
     if reply is None:
         raise BarError(f"{robot} at {', '.join(endpoints)} did not answer "
-                       f"{TRIGGER_PREFIX}{args.intent} within {args.timeout:g} s (is that "
+                       f"{mode_trigger(args.intent)} within {args.timeout:g} s (is that "
                        f"robot's stack running there? keys: {prefix}/srv/...)")
     print(reply.message)
     return 0 if reply.success else 1

@@ -24,7 +24,7 @@ from bar.cli.args import positive_seconds
 from bar.cli.console import Console, console_for, log_to
 from bar.cli.stops import STOPS, exit_code, signal_name
 from bar.controllers import StandbyController
-from bar.errors import BarError, ConfigError
+from bar.errors import BarError
 from bar.hardware import SimulatedHardware
 from bar.input import GamepadPublisher, KeyboardIntents
 from bar.input.keyboard import help_line
@@ -33,7 +33,7 @@ from bar.runtime.pacer import Pacer, RealtimeReport, request_realtime
 from bar.runtime.script import ScriptRunner, parse_script
 from bar.runtime.stack import Stack, make_hardware
 from bar.runtime.wall import WallClockRun, WallRunResult
-from bar.validation import validate_path
+from bar.validation import load_validated
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -169,9 +169,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace, err: Console) -> int:
     script = parse_script(args.script) if args.script else []
-    report = validate_path(args.config)
-    if report.loaded is None or report.chart is None:
-        raise ConfigError(report.problems)
+    report = load_validated(args.config)
     loaded = report.loaded
     hardware = make_hardware(loaded)
     if isinstance(hardware, SimulatedHardware):

@@ -23,7 +23,7 @@ from bar.cli.console import Console, console_for, log_to
 from bar.cli.outputs import check_output
 from bar.cli.stops import STOPS, exit_code, signal_name
 from bar.cli.validate import DEFAULT_CONFIG
-from bar.errors import BarError, ConfigError
+from bar.errors import BarError
 from bar.hardware import MujocoHardware
 from bar.hardware.mujoco_base import format_base, release_markers
 from bar.record import McapRecorder, plot_recording
@@ -33,7 +33,7 @@ from bar.runtime.remote_runner import MODES as RUNNER_MODES
 from bar.runtime.remote_runner import RemoteRunner, start_remote_runner
 from bar.runtime.script import ScriptEvent, parse_script
 from bar.runtime.session import DEFAULT_SCRIPT, SessionSummary, run_session
-from bar.validation import validate_path
+from bar.validation import load_validated
 
 SIM_SCRIPT = ("1.0:damp,2.0:load,6.5:start_remote,10.5:damp,11.5:load,16.0:start_locomotion,"
               "20.0:damp,21.0:quit")
@@ -177,9 +177,7 @@ def run(args: argparse.Namespace) -> int:
                        (args.summary, "summary")):
         if path:
             check_output(path, what)
-    report = validate_path(args.config)
-    if report.loaded is None or report.chart is None:
-        raise ConfigError(report.problems)
+    report = load_validated(args.config)
     text = args.script
     if text is None:
         runner_spec = report.loaded.config.policy_runner

@@ -30,10 +30,11 @@ from bar.controllers.params import ControllerParams
 from bar.msgs import Imu, Twist
 from bar.policy import ConstantHoldPolicy, Policy
 from bar.policy.base_state import BaseState, base_state_source, missing_base_state
-from bar.policy.command import VELOCITY_COMMAND_TOPIC, command_of
+from bar.policy.command import command_of
 from bar.policy.errors import PolicyError
 from bar.policy.inputs import PolicyInputsSpec
-from bar.transport import RealtimeBuffer, reliable
+from bar.topics import IMU, SIM_BASE_STATE, VELOCITY_COMMAND
+from bar.transport import RealtimeBuffer
 
 if TYPE_CHECKING:
     from bar.policy.engine import PolicyEngine
@@ -61,14 +62,14 @@ class RLPolicyParams(ControllerParams):
     action_dim: int = Field(
         default=0, ge=0, le=1_000_000, description="0 → ConstantHoldPolicy; at most 10⁶."
     )
-    imu_topic: str = Field(default="/imu/data", description="Where the IMU is read from.")
+    imu_topic: str = Field(default=IMU.name, description="Where the IMU is read from.")
     base_state_topic: str | None = Field(
         default=None,
         description="bar: the state estimator's BaseState topic, for base_linear_velocity; "
                     "none: the simulator's (/sim/base_state).",
     )
     velocity_command_topic: str = Field(
-        default=VELOCITY_COMMAND_TOPIC,
+        default=VELOCITY_COMMAND.name,
         description="bar: where the velocity command (Twist) comes from; once one arrived it "
                     "replaces inputs.velocity_command.",
     )
@@ -174,15 +175,15 @@ class RLPolicyController(ModeController):
         self._row[:, DAMPING] = p.damping
         self._scratch = np.zeros(len(p.joints))
         self.imu: RealtimeBuffer[Imu] = RealtimeBuffer()
-        self._imu_sub = self.context.bus.subscribe(p.imu_topic, self.imu.write, reliable(1))
+        self._imu_sub = self.context.bus.subscribe(p.imu_topic, self.imu.write, IMU.qos)
         self.base_state: RealtimeBuffer[BaseState] = RealtimeBuffer()
         self.velocity_command: RealtimeBuffer[Twist] = RealtimeBuffer()
         self._command_sub = self.context.bus.subscribe(
-            p.velocity_command_topic, self.velocity_command.write, reliable(1))
+            p.velocity_command_topic, self.velocity_command.write, VELOCITY_COMMAND.qos)
         self._base_sub = None
         if self.engine is not None and self.engine.needs_base_velocity:
             self._base_sub = self.context.bus.subscribe(
-                base_state_source(p.base_state_topic), self.base_state.write, reliable(1))
+                base_state_source(p.base_state_topic), self.base_state.write, SIM_BASE_STATE.qos)
         self.failure = ""
         """Why ``update()`` last returned ERROR (empty if it never did)."""
         return ReturnType.OK

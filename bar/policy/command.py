@@ -15,10 +15,11 @@ from typing import Any
 import numpy as np
 
 from bar.msgs import Header, Twist
+from bar.topics import CMD_VEL, VELOCITY_COMMAND
 
-CMD_VEL_TOPIC = "/cmd_vel"
+CMD_VEL_TOPIC = CMD_VEL.name
 """Where velocity requests come in (any source)."""
-VELOCITY_COMMAND_TOPIC = "/velocity_command"
+VELOCITY_COMMAND_TOPIC = VELOCITY_COMMAND.name
 """Where the clamped, gated command goes out (the policies read it)."""
 COMPONENTS = ("lin_vel_x", "lin_vel_y", "ang_vel_z")
 """The command's components, in order: [vx (m/s), vy (m/s), yaw rate (rad/s)]."""

@@ -31,9 +31,10 @@ from bar.policy.checks import policy_step
 from bar.policy.runner_spec import PolicyRunnerSpec
 from bar.policy.song import KeyPressTracker, MidiSong
 from bar.runtime.loop import ControlLoop
+from bar.topics import PIANO_GOAL
 from bar.transport import reliable
 
-GOAL_TOPIC = "/piano/goal"
+GOAL_TOPIC = PIANO_GOAL.name
 """JointState of the keys the song wants down (1) at each scored step."""
 PIANO_RUNNER = "bar/PianoPolicyRunner"
 SCRIPT_START_REMOTE_S = 6.5

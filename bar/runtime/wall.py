@@ -16,8 +16,7 @@ from dataclasses import dataclass
 from bar.msgs import DiagnosticArray, DiagnosticStatus, Header, Level
 from bar.runtime.loop import ControlLoop
 from bar.runtime.pacer import Pacer, PacerStats, gc_paused
-from bar.transport import reliable
-from bar.transport.diagnostics import DIAGNOSTICS_TOPIC
+from bar.topics import DIAGNOSTICS
 
 
 @dataclass(frozen=True, slots=True)
@@ -49,7 +48,7 @@ class WallClockRun:
         self.interrupt = interrupt
         """Polled every tick; a non-empty answer ends the run with that reason (``bar run``:
         a signal came, see :mod:`bar.cli.stops`)."""
-        self._pub = loop.stack.bus.publisher(DIAGNOSTICS_TOPIC, reliable(10))
+        self._pub = loop.stack.bus.publisher(DIAGNOSTICS.name, DIAGNOSTICS.qos)
         self._overruns_seen = 0
 
     def run(self) -> WallRunResult:

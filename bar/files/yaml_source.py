@@ -37,7 +37,7 @@ from ruamel.yaml.error import MarkedYAMLError, YAMLError
 from ruamel.yaml.reader import ReaderError
 
 from bar.errors import ConfigError, Location, Problem
-from bar.files import read_regular_file
+from bar.files.regular import read_regular_file
 
 KeyPath = tuple[str | int, ...]
 
