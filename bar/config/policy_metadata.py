@@ -32,8 +32,8 @@ def metadata_from_file(path: Path, source: Path, joints: list[str] | None) -> Co
     """
     from pydantic import ValidationError
 
-    from bar.config.pydantic_errors import validation_problems
-    from bar.config.yaml_source import load_yaml
+    from bar.files.pydantic_errors import validation_problems
+    from bar.files.yaml_source import load_yaml
     from bar.policy.deploy_yaml import read_deploy_yaml
     from bar.policy.readers import MetadataReading, read_onnx_props, read_props
 

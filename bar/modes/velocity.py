@@ -28,7 +28,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from bar.config.mode_manager import JoyBindings
+from bar.modes.params import JoyBindings
 from bar.msgs import Header, Twist
 from bar.policy.command import (
     CMD_VEL_TOPIC,

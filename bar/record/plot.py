@@ -10,7 +10,7 @@ import numpy as np
 
 from bar.errors import BarError
 from bar.record.reader import read_recording
-from bar.topics import CONTROL_MODE, JOINT_COMMANDS, JOINT_STATES, PIANO_GOAL
+from bar.topics import CONTROL_MODE, JOINT_COMMANDS, JOINT_STATES, PIANO_GOAL, PIANO_KEY_STATES
 
 MODE_COLOURS = {
     "zero_torque": "#bdbdbd",
@@ -150,7 +150,7 @@ def plot_piano_roll(path: str | Path, out: str | Path, threshold: float = 0.5) -
     import matplotlib.pyplot as plt
 
     data = read_recording(path)
-    keys = data.get("/piano/key_states", [])
+    keys = data.get(PIANO_KEY_STATES.name, [])
     if not keys:
         raise PlotError(f"{path} has no /piano/key_states: record a run on a piano scene "
                         "(bar sim CONFIG --record FILE.mcap)")

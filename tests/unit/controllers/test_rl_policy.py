@@ -188,6 +188,7 @@ def test_params_names_types_and_defaults_match_the_seed() -> None:
     assert set(fields) == {
         "joints", "default_joint_position", "action_scale", "stiffness", "damping",
         "observation_dim", "action_dim", "imu_topic", "policy", "inputs", "base_state_topic",
+        "velocity_command_topic",
     }
     assert fields["policy"].default is None  # bar additions are optional
 

@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bar.config.mode_manager import JoyBindings
 from bar.config.velocity import velocity_ranges
 from bar.hardware import MockHardware, MockHardwareSpec
+from bar.modes.params import JoyBindings
 from bar.modes.velocity import stick_command
 from bar.msgs import Header, Joy, Twist
 from bar.policy.command import (

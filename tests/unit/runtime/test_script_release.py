@@ -27,5 +27,5 @@ def test_expect_fall_is_a_script_action_at_its_time() -> None:
 def test_expect_fall_takes_no_argument_and_is_listed_among_the_actions() -> None:
     with pytest.raises(ScriptError, match="expect_fall"):
         parse_script("3.0:expect_fall:soon")
-    with pytest.raises(ScriptError, match="release or expect_fall"):
+    with pytest.raises(ScriptError, match="release, expect_fall or cmd_vel"):
         parse_script("3.0:fall")

@@ -238,7 +238,8 @@ def test_the_runner_target_holds_what_the_runner_needs() -> None:
     assert [lim.name for lim in target.limits] == loaded.robot.joint_names
     assert target.base_dir == loaded.path.parent
     assert target.command_topic == "/remote_policy_controller/command"
-    assert target.topics_in() == ["/lite/joint_states", "/imu/data", "/control_mode"]
+    assert target.topics_in() == ["/lite/joint_states", "/imu/data", "/control_mode",
+                                   "/velocity_command"]
     with pytest.raises(AttributeError):
         target.controller = "other"  # type: ignore[misc]
 
