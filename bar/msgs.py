@@ -59,6 +59,15 @@ class Joy:
 
 
 @dataclass(slots=True)
+class Twist:
+    """A velocity command for the base: linear (m/s) and angular (rad/s) x, y, z."""
+
+    header: Header = field(default_factory=Header)
+    linear: FloatArray = field(default_factory=lambda: np.zeros(3))
+    angular: FloatArray = field(default_factory=lambda: np.zeros(3))
+
+
+@dataclass(slots=True)
 class MITCommand:
     """One MIT-mode command per joint, in ``joint_names`` order.
 

@@ -24,6 +24,7 @@ from bar.errors import BarError, ConfigError
 from bar.hardware import SimulatedHardware
 from bar.input import GamepadPublisher, KeyboardIntents
 from bar.input.keyboard import help_line
+from bar.ros2.bridge import start_ros2
 from bar.runtime import ControlLoop, WallClock, build_stack
 from bar.runtime.pacer import Pacer, RealtimeReport, request_realtime
 from bar.runtime.script import ScriptRunner, parse_script
@@ -49,6 +50,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--priority", type=int, default=80, help="SCHED_FIFO priority (default 80)")
     p.add_argument("--no-transport", action="store_true",
                    help="do not open the Zenoh bridge (bar mode, remote policy runners)")
+    p.add_argument("--ros2", action="store_true",
+                   help="put the stack on the ROS 2 graph (needs bar[ros2]; docs/ros2.md)")
     p.add_argument("--cpu", type=int, help="CPU to pin the loop to (default: the last one)")
     p.set_defaults(run=run)
 
@@ -163,7 +166,11 @@ def run(args: argparse.Namespace) -> int:
     if not args.verbose:  # each motor fault is printed below; the log would repeat it
         logging.getLogger("bar.hardware.mit.driver").setLevel(logging.ERROR)
     bridge = None if args.no_transport else _open_bridge(stack)
+    ros2 = None
     try:
+        ros2 = start_ros2(stack, args.ros2)
+        if ros2 is not None:
+            _say(f"ros2: node {ros2.spec.node_name} on the ROS 2 graph (docs/ros2.md)")
         loop.start()
         _say(f"{stack.clock.now():8.3f} s  start in {stack.mode_manager.state}: "
              f"{', '.join(stack.manager.active_controllers())}")
@@ -181,6 +188,8 @@ def run(args: argparse.Namespace) -> int:
             code = exc.code if isinstance(exc.code, int) else 1
     finally:
         _shutdown(loop, keyboard, gamepad)
+        if ros2 is not None:
+            ros2.close()
         if bridge is not None:
             bridge.close()
     assert result is not None

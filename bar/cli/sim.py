@@ -24,6 +24,7 @@ from bar.errors import BarError, ConfigError
 from bar.hardware import MujocoHardware
 from bar.hardware.mujoco_base import format_base, release_markers
 from bar.record import McapRecorder, plot_recording
+from bar.ros2.bridge import start_ros2
 from bar.runtime import ControlLoop, build_stack
 from bar.runtime.remote_runner import MODES as RUNNER_MODES
 from bar.runtime.remote_runner import RemoteRunner, start_remote_runner
@@ -60,6 +61,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--plot", metavar="FILE.png", help="plot joints and modes at the end")
     p.add_argument("--summary", metavar="FILE.json", help="write the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--ros2", action="store_true",
+                   help="put the stack on the ROS 2 graph (needs bar[ros2]; docs/ros2.md)")
     p.set_defaults(run=run)
 
 
@@ -186,7 +189,9 @@ def run(args: argparse.Namespace) -> int:
         remote = any(e.action == "intent" and e.arg == "start_remote" for e in script)
         runner_mode = "process" if remote else "none"
     remote_runner: RemoteRunner | None = None
+    ros2 = None
     try:
+        ros2 = start_ros2(stack, args.ros2)
         if runner_mode != "none" or args.runner == "none":
             remote_runner = start_remote_runner(loop, args.config, runner_mode)
             if remote_runner.mode != runner_mode and not args.quiet:
@@ -194,6 +199,8 @@ def run(args: argparse.Namespace) -> int:
         summary = run_session(loop, script, args.duration, args.realtime,
                               _progress(not args.quiet), stop_check=diverged)
     finally:
+        if ros2 is not None:
+            ros2.close()
         if remote_runner is not None:
             remote_runner.close()
         if recorder is not None:

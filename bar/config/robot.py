@@ -24,6 +24,7 @@ from bar.control import JointLimits
 from bar.controllers.params import DEFER_CHECKS
 from bar.hardware import HardwareSpec, MockHardwareSpec
 from bar.policy.runner_spec import PolicyRunnerSpec
+from bar.ros2.spec import Ros2Spec
 from bar.safety.spec import SafetySpec
 from bar.transport.spec import TransportSpec
 
@@ -144,3 +145,4 @@ class RobotConfig(Spec):
     safety: SafetySpec = Field(default_factory=SafetySpec)
     transport: TransportSpec = Field(default_factory=TransportSpec)
     policy_runner: PolicyRunnerSpec | None = None
+    ros2: Ros2Spec = Field(default_factory=Ros2Spec)

@@ -1,0 +1,9 @@
+"""bar on a ROS 2 graph: the stack's topics and trigger services in standard ROS 2 types.
+
+Optional: needs ``pip install 'bar[ros2]'`` (rclpy and the message packages as wheels).
+Nothing here is imported by the core unless ``--ros2`` or ``ros2.enabled`` asks for it.
+"""
+
+from bar.ros2.spec import Ros2Spec
+
+__all__ = ["Ros2Spec"]
