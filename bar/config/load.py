@@ -237,8 +237,9 @@ def _check_ros2_file(
     checker.problems += imported.problems
     if not imported.section:
         return
-    cm_key = next(k for k in data if node_name(k) == "controller_manager")
-    out.graft(positions, (cm_key, ROS_KEY), CM_PATH)  # the manager itself, for its problems
+    cm_key = next((k for k in data if node_name(k) == "controller_manager"), None)
+    if cm_key is not None:  # the manager itself, for its problems
+        out.graft(positions, (cm_key, ROS_KEY), CM_PATH)
     checker.positions = out
     section = imported.section
     try:

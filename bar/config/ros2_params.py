@@ -1,6 +1,8 @@
 """Import a ROS 2 parameter file of controllers, as ros2_control's spawner reads it.
 
-    controller_manager:
+Both layouts ros2_control ships are read, and may be mixed:
+
+    controller_manager:            # the manager declares each controller's type …
       ros__parameters:
         update_rate: 500
         standby_controller:
@@ -8,11 +10,25 @@
           fallback_controllers: [damping_controller]
     standby_controller:
       ros__parameters:
-        update_rate: 250     # optional; a divisor of the manager's rate
+        update_rate: 250           # optional; a divisor of the manager's rate
         joints: [...]
 
-becomes bar's ``controller_manager`` section, with every position kept so errors point
-into the ROS file.
+    damping_controller:            # … or the controller declares its own (the per-controller
+      ros__parameters:             # layout of current ros2_control_demos, Jazzy and later)
+        type: bar/DampingController
+        fallback_controllers: [zero_torque_controller]
+        joints: [...]
+
+Node keys may carry a namespace — ``/controller_manager``, ``/rrbot/controller_manager``,
+``/**/controller_manager`` — and ``/**:`` holds parameters for every node. A node given
+under several keys (``/**/x`` and ``/rrbot/x``) gets their parameters merged in file order,
+later keys winning, as ROS 2 applies them. What bar does not read is said as such: a file
+for several namespaces (several robots), parameters under ``/**:`` other than
+``use_sim_time`` (which bar ignores everywhere: its own clock decides), a ROS 2 file with
+no controller manager and no controller type.
+
+The result is bar's ``controller_manager`` section, with every position kept so errors
+point into the ROS file and name its keys.
 """
 
 from __future__ import annotations
@@ -24,10 +40,15 @@ from bar.config.yaml_source import KeyPath, Positions, format_path
 from bar.errors import Problem
 
 ROS_KEY = "ros__parameters"
+CM_NODE = "controller_manager"
 CM_ENTRY_KEYS = ("type", "fallback_controllers")
 RATE_KEY = "update_rate"
 """A controller's own parameter that the manager, not the controller, reads."""
 WILDCARD = "/**"
+EVERY_NODE = ("*", "**")
+IGNORED = ("use_sim_time",)
+"""Standard node parameters bar accepts and ignores (its clock is the stack's)."""
+NOT_ROS2 = "not a ROS 2 parameter file: expected controller_manager: ros__parameters:"
 
 
 class Ros2Import(NamedTuple):
@@ -41,24 +62,33 @@ class Ros2Import(NamedTuple):
     """Controllers whose parameter section is malformed: their params are not checked."""
 
 
+def split_key(key: str) -> tuple[str, str]:
+    """``/rrbot/controller_manager`` → (``rrbot``, ``controller_manager``); ``/**`` → ("", "**")."""
+    parts = key.strip().strip("/").split("/")
+    return "/".join(parts[:-1]), parts[-1]
+
+
 def node_name(key: str) -> str:
-    """``/controller_manager`` and ``controller_manager`` name the same node."""
-    return key[1:] if key.startswith("/") and key != WILDCARD else key
+    """The node a top-level key is for: ``/ns/controller_manager`` → ``controller_manager``.
+
+    ``/**`` (every node) stays ``/**``.
+    """
+    _, name = split_key(key)
+    return WILDCARD if name in EVERY_NODE else name
 
 
 def is_ros2_parameter_file(data: Any) -> bool:
-    """Whether ``data`` looks like a ROS 2 parameter file with a controller manager."""
+    """Whether ``data`` is a ROS 2 parameter file: a node key holding ``ros__parameters``."""
     if not isinstance(data, dict):
         return False
-    cm = next((v for k, v in data.items() if node_name(k) == "controller_manager"), None)
-    return isinstance(cm, dict) and ROS_KEY in cm
+    return any(isinstance(v, dict) and ROS_KEY in v for v in data.values())
 
 
-def _is_controller_entry(key: str, value: Any, data: dict[str, Any]) -> bool:
-    """A mapping under the manager's parameters that declares a controller (maybe badly)."""
-    if not isinstance(value, dict):
-        return False
-    return "type" in value or "fallback_controllers" in value or key in data
+class _Merged(NamedTuple):
+    params: dict[str, Any]
+    origin: dict[str, str]
+    """Parameter → the top-level key whose value is kept (the last one giving it)."""
+    ok: bool
 
 
 def import_ros2_parameters(
@@ -77,23 +107,77 @@ def import_ros2_parameters(
         problems.append(Problem(positions.lookup(path), format_path(path), message))
 
     if not is_ros2_parameter_file(data):
-        problem((), "not a ROS 2 parameter file: expected controller_manager: ros__parameters:")
+        problem((), NOT_ROS2)
         return Ros2Import({}, problems, unchecked)
-    nodes = {node_name(k): k for k in data}
-    cm_key = nodes["controller_manager"]
-    cm_path: KeyPath = (cm_key, ROS_KEY)
-    cm_params = data[cm_key][ROS_KEY]
+    groups: dict[str, list[str]] = {}
+    every: list[str] = []
+    namespaces: dict[str, str] = {}
+    for key in data:
+        namespace, name = split_key(str(key))
+        if name in EVERY_NODE and not namespace:
+            every.append(key)
+            continue
+        if namespace and "*" not in namespace:
+            namespaces.setdefault(namespace, key)
+        groups.setdefault(name, []).append(key)
+    if len(namespaces) > 1:
+        first, second = list(namespaces.items())[:2]
+        problem((second[1],), (
+            f"a ROS 2 parameter file for several namespaces (/{first[0]}, /{second[0]}, …), "
+            "i.e. several robots; bar runs one robot per file: keep one namespace (or /**/) "
+            "in this file and give the other robots files of their own"))
+        return Ros2Import({}, problems, unchecked)
+
+    def merged(keys: list[str]) -> _Merged:
+        params: dict[str, Any] = {}
+        origin: dict[str, str] = {}
+        ok = True
+        for key in keys:
+            value = data[key]
+            if not isinstance(value, dict) or ROS_KEY not in value:
+                problem((key,), f"{key} must hold a {ROS_KEY}: mapping of parameters")
+                ok = False
+                continue
+            for k in value:
+                if k != ROS_KEY:
+                    problem((key, k), f"unknown key {k!r}; {node_name(key)}'s parameters go "
+                                      f"under {ROS_KEY}:")
+            own = value[ROS_KEY]
+            if own is None:
+                continue
+            if not isinstance(own, dict):
+                problem((key, ROS_KEY), "must be a mapping of parameters")
+                ok = False
+                continue
+            for k, v in own.items():
+                if k in IGNORED:
+                    continue
+                params[k] = v
+                origin[k] = key
+        return _Merged(params, origin, ok)
+
+    for_all = merged(every)
+    for k, key in for_all.origin.items():
+        problem((key, ROS_KEY, k), (
+            f"bar applies no parameter to every node ({key}: sets {k!r}); only "
+            f"{', '.join(IGNORED)} may be given there (and is ignored: bar's clock decides). "
+            f"Give {k} under the node it is for"))
+
+    cm_keys = groups.pop(CM_NODE, [])
     section: dict[str, Any] = {"controllers": {}}
-    # Problems with the set of controllers ("no zero_torque_controller") point at the
-    # manager's parameters.
-    out_positions.graft(positions, cm_path, (*target, "controllers"))
-    if cm_params is None:
-        return Ros2Import(section, problems, unchecked)
-    if not isinstance(cm_params, dict):
-        problem(cm_path, "must be a mapping of parameters")
+    cm = merged(cm_keys) if cm_keys else _Merged({}, {}, True)
+    if cm_keys:
+        # Problems with the set of controllers ("no zero_torque_controller") point at the
+        # manager's parameters.
+        out_positions.graft(positions, (cm_keys[0], ROS_KEY), (*target, "controllers"))
+    else:
+        out_positions.set((*target, "controllers"), positions.lookup(()))
+    if not cm.ok:
         return Ros2Import({}, problems, unchecked)
-    for key, value in cm_params.items():
-        if not _is_controller_entry(key, value, nodes):
+    declared: dict[str, dict[str, Any]] = {}
+    for key, value in cm.params.items():
+        cm_path: KeyPath = (cm.origin[key], ROS_KEY)
+        if not _is_controller_entry(key, value, groups):
             section[key] = value
             out_positions.graft(positions, (*cm_path, key), (*target, key))
             continue
@@ -110,38 +194,49 @@ def import_ros2_parameters(
                 continue
             entry[k] = v
         out_positions.graft(positions, (*cm_path, key), (*target, "controllers", key))
-        own_key = nodes.get(key)
-        own = data.get(own_key) if own_key is not None else None
-        if own_key is None:
+        declared[key] = entry
+    for name, keys in groups.items():
+        own = merged(keys)
+        if name not in declared and not ("type" in own.params and own.ok):
+            if own.ok:
+                problem((keys[0],), (
+                    f"parameters for {keys[0]!r}, which the controller_manager does not load "
+                    f"(declare it under controller_manager: {ROS_KEY}: with a type, or give "
+                    f"it a type under its own {ROS_KEY}:)"))
+            continue
+        entry = declared.setdefault(name, {})
+        if not own.ok:
             entry["params"] = {}
-        elif isinstance(own, dict) and ROS_KEY in own:
-            params = own[ROS_KEY]
-            entry["params"] = {} if params is None else params
-            out_positions.graft(
-                positions, (own_key, ROS_KEY), (*target, "controllers", key, "params")
-            )
-            if isinstance(params, dict) and RATE_KEY in params:
-                # ros2_control reads a controller's rate from its own parameters; bar keeps
-                # it beside type and fallbacks, where the manager reads it.
-                entry["params"] = {k: v for k, v in params.items() if k != RATE_KEY}
-                entry[RATE_KEY] = params[RATE_KEY]
-                out_positions.graft(
-                    positions, (own_key, ROS_KEY, RATE_KEY),
-                    (*target, "controllers", key, RATE_KEY),
-                )
-            extra = [k for k in own if k != ROS_KEY]
-            for k in extra:
-                problem((own_key, k), f"unknown key {k!r}; {key}'s parameters go under {ROS_KEY}:")
-        else:
-            problem((own_key,), f"{own_key} must hold a {ROS_KEY}: mapping of parameters")
-            unchecked.add(key)
-        section["controllers"][key] = entry
-    known = set(section["controllers"]) | {"controller_manager", WILDCARD}
-    for key in data:
-        if node_name(key) not in known:
-            problem(
-                (key,),
-                f"parameters for {key!r}, which the controller_manager does not load "
-                f"(declare it under controller_manager: {ROS_KEY}: with a type)",
-            )
+            unchecked.add(name)
+            continue
+        params = dict(own.params)
+        for k, key in own.origin.items():
+            out_positions.graft(positions, (key, ROS_KEY, k),
+                                (*target, "controllers", name, "params", k))
+        out_positions.graft(positions, (keys[-1], ROS_KEY),
+                            (*target, "controllers", name, "params"))
+        for k in (*CM_ENTRY_KEYS, RATE_KEY):
+            if k not in params:
+                continue
+            # ros2_control reads these from the controller's own parameters too; bar keeps
+            # them beside type and fallbacks, where the manager reads them.
+            value = params.pop(k)
+            where = (own.origin[k], ROS_KEY, k)
+            if k in entry and k != RATE_KEY and entry[k] != value:
+                problem(where, (f"{k} {value!r} here, but controller_manager: {ROS_KEY}: "
+                                f"declares {name}'s {k} as {entry[k]!r}"))
+                continue
+            entry[k] = value
+            out_positions.graft(positions, where, (*target, "controllers", name, k))
+        entry["params"] = params
+    for name, entry in declared.items():
+        entry.setdefault("params", {})
+        section["controllers"][name] = entry
     return Ros2Import(section, problems, unchecked)
+
+
+def _is_controller_entry(key: str, value: Any, nodes: dict[str, list[str]]) -> bool:
+    """A mapping under the manager's parameters that declares a controller (maybe badly)."""
+    if not isinstance(value, dict):
+        return False
+    return "type" in value or "fallback_controllers" in value or key in nodes

@@ -288,3 +288,110 @@ def test_standalone_ros_file_with_a_bad_rate_still_checks_fallbacks(with_robot, 
          f"{CM_ROS}.damping_controller.fallback_controllers[0]"),
     ]
     assert problems[1].message == "damping_controller lists itself as a fallback controller"
+
+
+# ---------------------------------------------------------------- current ROS 2 layouts
+# Fixtures in tests/fixtures/ros2 copy the shapes of ros-controls/ros2_control_demos files
+# (each names its source), with bar's controller types and a two-joint robot.
+LAYOUTS = Path(__file__).resolve().parents[2] / "fixtures" / "ros2"
+
+
+@pytest.fixture
+def tiny(tmp_path):
+    """``tiny(layout, text=None)`` → the two-joint robot file naming that ROS file."""
+
+    def _tiny(layout: str, text: str | None = None) -> tuple[Path, Path]:
+        robot = (LAYOUTS / "tiny_robot.yaml").read_text()
+        robot_path = tmp_path / "tiny_robot.yaml"
+        robot_path.write_text(robot.replace("per_controller.yaml", layout))
+        ros_path = tmp_path / layout
+        ros_path.write_text(text if text is not None else (LAYOUTS / layout).read_text())
+        return robot_path, ros_path
+
+    return _tiny
+
+
+@pytest.mark.parametrize("layout", ["per_controller.yaml", "namespaced.yaml", "generic.yaml"])
+def test_ros2_control_demos_layouts_load(tiny, layout):
+    robot, ros = tiny(layout)
+    assert problems_in(ros) == []
+    loaded = load_config(robot)
+    cm = loaded.config.controller_manager
+    assert cm.update_rate == 100
+    assert sorted(cm.controllers) == ["damping_controller", "joint_state_broadcaster",
+                                      "zero_torque_controller"]
+    assert cm.controllers["zero_torque_controller"].type == "bar/ZeroTorqueController"
+    assert cm.controllers["damping_controller"].fallback_controllers == ["zero_torque_controller"]
+    assert loaded.params["zero_torque_controller"].joints == ["joint1", "joint2"]
+    assert list(loaded.params["damping_controller"].damping) == [1.0, 0.5]
+
+
+def test_per_controller_update_rate_is_the_managers_not_a_parameter(tiny):
+    robot, _ = tiny("per_controller.yaml")
+    cm = load_config(robot).config.controller_manager
+    assert cm.controllers["damping_controller"].update_rate == 50
+    assert cm.controllers["zero_torque_controller"].update_rate in (None, 0, 0.0)
+
+
+def test_a_bad_value_in_a_per_controller_section_points_into_the_ros_file(tiny):
+    text = edit((LAYOUTS / "per_controller.yaml").read_text(), "damping: [1.0, 0.5]",
+                "damping: [1.0, 0.5, 0.2]")
+    robot, ros = tiny("per_controller.yaml", text)
+    problem = only_problem(robot)
+    assert (problem.location.file, problem.location.line) == (str(ros), line_of(text, "damping:"))
+    assert problem.path == "damping_controller.ros__parameters.damping"
+
+
+def test_a_rate_that_does_not_divide_the_managers_names_the_ros_key(tiny):
+    text = edit((LAYOUTS / "per_controller.yaml").read_text(), "update_rate: 50",
+                "update_rate: 30")
+    robot, ros = tiny("per_controller.yaml", text)
+    problem = only_problem(robot)
+    assert (problem.location.file, problem.location.line) == (
+        str(ros), line_of(text, "update_rate: 30"))
+    assert "does not divide" in problem.message
+
+
+def test_a_file_for_two_namespaces_says_bar_reads_one_robot_per_file(tiny):
+    text = (LAYOUTS / "two_robots.yaml").read_text()
+    robot, ros = tiny("two_robots.yaml")
+    problem = only_problem(robot)
+    assert (problem.location.file, problem.location.line) == (
+        str(ros), line_of(text, "/rrbot_2/zero_torque_controller:"))
+    assert "several namespaces (/rrbot_1, /rrbot_2" in problem.message
+    assert "one robot per file" in problem.message
+    assert "not a ROS 2 parameter file" not in problem.message
+
+
+def test_parameters_for_every_node_other_than_use_sim_time_are_refused(tiny):
+    text = edit((LAYOUTS / "namespaced.yaml").read_text(), "    use_sim_time: true\n",
+                "    use_sim_time: true\n    joints: [joint1]\n")
+    _, ros = tiny("namespaced.yaml", text)
+    problem = only_problem(ros)
+    assert (problem.location.line, problem.path) == (line_of(text, "joints: [joint1]"),
+                                                     "/**.ros__parameters.joints")
+    assert "bar applies no parameter to every node" in problem.message
+
+
+def test_a_type_given_twice_differently_is_refused_where_the_second_is(tiny):
+    text = edit((LAYOUTS / "per_controller.yaml").read_text(),
+                "      type: bar/JointStateBroadcaster\n",
+                "      type: bar/JointStateBroadcaster\n    zero_torque_controller:\n"
+                "      type: bar/DampingController\n")
+    _, ros = tiny("per_controller.yaml", text)
+    problems = problems_in(ros)
+    assert [(p.location.line, p.path) for p in problems][:1] == [
+        (line_of(text, "type: bar/ZeroTorqueController"),
+         "zero_torque_controller.ros__parameters.type")]
+    assert "declares zero_torque_controller's type as 'bar/DampingController'" in \
+        problems[0].message
+
+
+def test_a_ros2_file_without_manager_or_types_is_never_called_not_a_ros2_file(tiny):
+    text = "some_node:\n  ros__parameters:\n    rate: 10\n"
+    _, ros = tiny("other.yaml", text)
+    problems = problems_in(ros)
+    assert problems, "a ROS 2 file bar cannot use must be reported"
+    assert problems[0].path == "some_node"
+    assert "which the controller_manager does not load" in problems[0].message
+    assert all("not a ROS 2 parameter file" not in p.message for p in problems)
