@@ -13,12 +13,15 @@ from bar.errors import BarError
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
+    from bar.cli import controllers, hardware_cmd, status, topic  # introspection (docs/ros2.md)
+
     parser = argparse.ArgumentParser(
         prog="bar", description="Statechart-driven controllers for MIT-mode humanoids."
     )
     parser.add_argument("-v", "--verbose", action="store_true", help="log more")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for module in (validate, diagram, sim, plot, init, run, can, joy, demo, policy, mode):
+    for module in (validate, diagram, sim, plot, init, run, can, joy, demo, policy, mode,
+                   status, controllers, hardware_cmd, topic):
         module.add_parser(sub)
     return parser
 

@@ -24,6 +24,7 @@ from bar.errors import BarError, ConfigError
 from bar.hardware import SimulatedHardware
 from bar.input import GamepadPublisher, KeyboardIntents
 from bar.input.keyboard import help_line
+from bar.introspect.server import IntrospectionServer
 from bar.ros2.bridge import start_ros2
 from bar.runtime import ControlLoop, WallClock, build_stack
 from bar.runtime.pacer import Pacer, RealtimeReport, request_realtime
@@ -166,6 +167,8 @@ def run(args: argparse.Namespace) -> int:
     if not args.verbose:  # each motor fault is printed below; the log would repeat it
         logging.getLogger("bar.hardware.mit.driver").setLevel(logging.ERROR)
     bridge = None if args.no_transport else _open_bridge(stack)
+    introspection = (IntrospectionServer(loop, bridge.session, bridge.prefix).open()
+                     if bridge is not None else None)
     ros2 = None
     try:
         ros2 = start_ros2(stack, args.ros2)
@@ -190,6 +193,8 @@ def run(args: argparse.Namespace) -> int:
         _shutdown(loop, keyboard, gamepad)
         if ros2 is not None:
             ros2.close()
+        if introspection is not None:
+            introspection.close()
         if bridge is not None:
             bridge.close()
     assert result is not None

@@ -23,6 +23,7 @@ from bar.cli.validate import DEFAULT_CONFIG
 from bar.errors import BarError, ConfigError
 from bar.hardware import MujocoHardware
 from bar.hardware.mujoco_base import format_base, release_markers
+from bar.introspect.server import IntrospectionServer
 from bar.record import McapRecorder, plot_recording
 from bar.ros2.bridge import start_ros2
 from bar.runtime import ControlLoop, build_stack
@@ -30,6 +31,7 @@ from bar.runtime.remote_runner import MODES as RUNNER_MODES
 from bar.runtime.remote_runner import RemoteRunner, start_remote_runner
 from bar.runtime.script import parse_script
 from bar.runtime.session import DEFAULT_SCRIPT, SessionSummary, run_session
+from bar.transport.zenoh_bridge import ZenohBridge
 from bar.validation import validate_path
 
 SIM_SCRIPT = ("1.0:damp,2.0:load,6.5:start_remote,10.5:damp,11.5:load,16.0:start_locomotion,"
@@ -61,6 +63,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--plot", metavar="FILE.png", help="plot joints and modes at the end")
     p.add_argument("--summary", metavar="FILE.json", help="write the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--transport", action="store_true",
+                   help="open the robot file's Zenoh transport, so bar mode, bar status, bar "
+                        "controllers, bar hardware and bar topic reach this run")
     p.add_argument("--ros2", action="store_true",
                    help="put the stack on the ROS 2 graph (needs bar[ros2]; docs/ros2.md)")
     p.set_defaults(run=run)
@@ -190,15 +195,26 @@ def run(args: argparse.Namespace) -> int:
         runner_mode = "process" if remote else "none"
     remote_runner: RemoteRunner | None = None
     ros2 = None
+    own_bridge = introspection = None
     try:
         ros2 = start_ros2(stack, args.ros2)
         if runner_mode != "none" or args.runner == "none":
             remote_runner = start_remote_runner(loop, args.config, runner_mode)
             if remote_runner.mode != runner_mode and not args.quiet:
                 sys.stderr.write(f"bar sim: {remote_runner.note}\n")
+        bridge = remote_runner.bridge if remote_runner is not None else None
+        if bridge is None and args.transport:
+            own_bridge = bridge = ZenohBridge.for_stack(
+                stack.bus, report.loaded.config.transport).open()
+        if bridge is not None:
+            introspection = IntrospectionServer(loop, bridge.session, bridge.prefix).open()
         summary = run_session(loop, script, args.duration, args.realtime,
                               _progress(not args.quiet), stop_check=diverged)
     finally:
+        if introspection is not None:
+            introspection.close()
+        if own_bridge is not None:
+            own_bridge.close()
         if ros2 is not None:
             ros2.close()
         if remote_runner is not None:

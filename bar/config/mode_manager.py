@@ -69,6 +69,10 @@ class ModeManagerParams(BaseModel):
         default="/standby_controller/state", description="bar: where StandbyState comes from."
     )
     joy: JoyBindings = Field(default_factory=JoyBindings)
+    manual_switching: bool = Field(
+        default=False,
+        description="bar: allow `bar controllers switch` on a running stack (through the chart).",
+    )
 
     @model_validator(mode="before")
     @classmethod
