@@ -25,6 +25,7 @@ from bar.hardware import MujocoHardware
 from bar.hardware.mujoco_base import format_base, release_markers
 from bar.introspect.server import IntrospectionServer
 from bar.record import McapRecorder, plot_recording
+from bar.record.ros2_recorder import Ros2McapRecorder
 from bar.ros2.bridge import start_ros2
 from bar.runtime import ControlLoop, build_stack
 from bar.runtime.remote_runner import MODES as RUNNER_MODES
@@ -60,6 +61,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--realtime", action="store_true", help="pace the run to the wall clock")
     p.add_argument("--viewer", action="store_true", help="show MuJoCo's viewer")
     p.add_argument("--record", metavar="FILE.mcap", help="record topics to MCAP")
+    p.add_argument("--record-ros2", metavar="FILE.mcap",
+                   help="record in ROS 2 types (JointState, Imu, /tf …; needs bar[ros2])")
     p.add_argument("--plot", metavar="FILE.png", help="plot joints and modes at the end")
     p.add_argument("--summary", metavar="FILE.json", help="write the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -184,6 +187,7 @@ def run(args: argparse.Namespace) -> int:
         temp_dir = tempfile.TemporaryDirectory(prefix="bar-sim-")
         record_path = str(Path(temp_dir.name) / "run.mcap")
     recorder = McapRecorder(record_path, loop) if record_path else None
+    ros2_recorder = Ros2McapRecorder(args.record_ros2, loop) if args.record_ros2 else None
     hardware = stack.hardware
 
     def diverged() -> str:
@@ -221,6 +225,8 @@ def run(args: argparse.Namespace) -> int:
             remote_runner.close()
         if recorder is not None:
             recorder.close()
+        if ros2_recorder is not None:
+            ros2_recorder.close()
         loop.stop()
     if remote_runner is not None:
         summary.extra["remote_runner"] = remote_runner.summary(loop)
@@ -232,6 +238,9 @@ def run(args: argparse.Namespace) -> int:
     print(format_summary(summary))
     if args.record:
         print(f"recording: {args.record} ({recorder.messages if recorder else 0} messages)")
+    if ros2_recorder is not None:
+        print(f"recording (ROS 2 types): {args.record_ros2} "
+              f"({sum(ros2_recorder.messages.values())} messages)")
     if args.summary:
         out = Path(args.summary)
         try:
