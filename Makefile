@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,ros2]'
+	$(BIN)/python -m pip install --quiet -e '.[test,ros2,live]'
 	@# MJCF models bar did not write, for the `bar init --from-mjcf` tests: dm_control's
 	@# wheel holds a 56-joint humanoid; it is downloaded, not installed.
 	$(BIN)/python -m pip download --quiet --no-deps 'dm-control==1.0.52' -d $(VENV)/mjcf-wheels \

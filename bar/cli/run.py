@@ -25,6 +25,7 @@ from bar.hardware import SimulatedHardware
 from bar.input import GamepadPublisher, KeyboardIntents
 from bar.input.keyboard import help_line
 from bar.introspect.server import IntrospectionServer
+from bar.record.live import LiveServer
 from bar.ros2.bridge import start_ros2
 from bar.runtime import ControlLoop, WallClock, build_stack
 from bar.runtime.pacer import Pacer, RealtimeReport, request_realtime
@@ -51,6 +52,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--priority", type=int, default=80, help="SCHED_FIFO priority (default 80)")
     p.add_argument("--no-transport", action="store_true",
                    help="do not open the Zenoh bridge (bar mode, remote policy runners)")
+    p.add_argument("--live", action="store_true",
+                   help="serve the run to Foxglove on ws://127.0.0.1:8765 (needs bar[live])")
+    p.add_argument("--live-port", type=int, default=8765, metavar="PORT",
+                   help="the Foxglove server's port (default 8765)")
     p.add_argument("--ros2", action="store_true",
                    help="put the stack on the ROS 2 graph (needs bar[ros2]; docs/ros2.md)")
     p.add_argument("--cpu", type=int, help="CPU to pin the loop to (default: the last one)")
@@ -169,9 +174,12 @@ def run(args: argparse.Namespace) -> int:
     bridge = None if args.no_transport else _open_bridge(stack)
     introspection = (IntrospectionServer(loop, bridge.session, bridge.prefix).open()
                      if bridge is not None else None)
-    ros2 = None
+    ros2 = live = None
     try:
         ros2 = start_ros2(stack, args.ros2)
+        if args.live:
+            live = LiveServer(loop, port=args.live_port).open()
+            _say(f"live: Foxglove on {live.url}")
         if ros2 is not None:
             _say(f"ros2: node {ros2.spec.node_name} on the ROS 2 graph (docs/ros2.md)")
         loop.start()
@@ -191,6 +199,8 @@ def run(args: argparse.Namespace) -> int:
             code = exc.code if isinstance(exc.code, int) else 1
     finally:
         _shutdown(loop, keyboard, gamepad)
+        if live is not None:
+            live.close()
         if ros2 is not None:
             ros2.close()
         if introspection is not None:

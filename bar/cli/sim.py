@@ -25,6 +25,7 @@ from bar.hardware import MujocoHardware
 from bar.hardware.mujoco_base import format_base, release_markers
 from bar.introspect.server import IntrospectionServer
 from bar.record import McapRecorder, plot_recording
+from bar.record.live import LiveServer
 from bar.record.ros2_recorder import Ros2McapRecorder
 from bar.ros2.bridge import start_ros2
 from bar.runtime import ControlLoop, build_stack
@@ -69,6 +70,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--transport", action="store_true",
                    help="open the robot file's Zenoh transport, so bar mode, bar status, bar "
                         "controllers, bar hardware and bar topic reach this run")
+    p.add_argument("--live", action="store_true",
+                   help="serve the run to Foxglove over WebSocket (needs bar[live]; docs/ros2.md)")
+    p.add_argument("--live-port", type=int, default=8765, metavar="PORT",
+                   help="the Foxglove server's port on 127.0.0.1 (default 8765; 0: any free)")
     p.add_argument("--ros2", action="store_true",
                    help="put the stack on the ROS 2 graph (needs bar[ros2]; docs/ros2.md)")
     p.set_defaults(run=run)
@@ -199,9 +204,13 @@ def run(args: argparse.Namespace) -> int:
         runner_mode = "process" if remote else "none"
     remote_runner: RemoteRunner | None = None
     ros2 = None
-    own_bridge = introspection = None
+    own_bridge = introspection = live = None
     try:
         ros2 = start_ros2(stack, args.ros2)
+        if args.live:
+            live = LiveServer(loop, port=args.live_port).open()
+            if not args.quiet:
+                sys.stderr.write(f"bar sim: Foxglove live view on {live.url}\n")
         if runner_mode != "none" or args.runner == "none":
             remote_runner = start_remote_runner(loop, args.config, runner_mode)
             if remote_runner.mode != runner_mode and not args.quiet:
@@ -215,6 +224,8 @@ def run(args: argparse.Namespace) -> int:
         summary = run_session(loop, script, args.duration, args.realtime,
                               _progress(not args.quiet), stop_check=diverged)
     finally:
+        if live is not None:
+            live.close()
         if introspection is not None:
             introspection.close()
         if own_bridge is not None:
