@@ -38,7 +38,7 @@ def status(loop: ControlLoop, uptime: Uptime) -> dict[str, Any]:
         "mode": mm.state,
         "controller": next((c for c in active if stack.manager.holds_commands(c)), ""),
         "active_controllers": active,
-        "time_in_mode_s": round(now - mm._entered_at, 6),
+        "time_in_mode_s": round(mm.control_mode(now).time_in_state, 6),
         "rates": {
             "update_rate_hz": stack.update_rate,
             "measured_hz": round((loop.ticks - uptime.ticks0) / wall, 3),
