@@ -14,8 +14,8 @@ import argparse
 import json
 from typing import Any
 
+from bar.cli.stack_args import add_stack_options, client_for
 from bar.errors import BarError
-from bar.introspect.client import StackClient, add_stack_options
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -61,7 +61,7 @@ def format_controllers(rows: list[dict[str, Any]], interfaces: bool = False) -> 
 
 def run_list(args: argparse.Namespace) -> int:
     """Ask and print."""
-    with StackClient.from_args(args) as client:
+    with client_for(args) as client:
         answer = client.ask("controllers")
     if not answer["ok"]:
         raise BarError(answer["message"])
@@ -74,7 +74,7 @@ def run_switch(args: argparse.Namespace) -> int:
     """Ask the stack to switch; print its answer."""
     if not args.activate and not args.deactivate:
         raise BarError("nothing to switch: give --activate NAME and/or --deactivate NAME")
-    with StackClient.from_args(args) as client:
+    with client_for(args) as client:
         answer = client.ask("switch", {"activate": args.activate,
                                        "deactivate": args.deactivate, "strict": args.strict})
     print(answer["message"])

@@ -6,8 +6,8 @@ import argparse
 import json
 from typing import Any
 
+from bar.cli.stack_args import add_stack_options, client_for
 from bar.errors import BarError
-from bar.introspect.client import StackClient, add_stack_options
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -47,7 +47,7 @@ def format_status(s: dict[str, Any]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Ask and print."""
-    with StackClient.from_args(args) as client:
+    with client_for(args) as client:
         answer = client.ask("status")
     if not answer["ok"]:
         raise BarError(answer["message"])

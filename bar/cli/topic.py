@@ -14,8 +14,8 @@ import threading
 import time
 from typing import Any
 
+from bar.cli.stack_args import add_stack_options, client_for
 from bar.errors import BarError
-from bar.introspect.client import StackClient, add_stack_options
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
             if args.count and printed >= args.count:
                 done.set()
 
-    with StackClient.from_args(args) as client:
+    with client_for(args) as client:
         subscriber = client.bridge.session.declare_subscriber(
             topic_key(client.prefix, args.topic), on_sample)
         start = time.monotonic()

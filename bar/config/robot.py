@@ -20,11 +20,11 @@ from pydantic import (
 )
 
 from bar.config.mode_manager import ModeManagerParams
+from bar.config.ros2_spec import Ros2Spec
 from bar.control import JointLimits
 from bar.controllers.params import DEFER_CHECKS
 from bar.hardware import HardwareSpec, MockHardwareSpec
 from bar.policy.runner_spec import PolicyRunnerSpec
-from bar.ros2.spec import Ros2Spec
 from bar.safety.spec import SafetySpec
 from bar.transport.spec import TransportSpec
 

@@ -1,42 +1,16 @@
 """Reach a running stack's introspection services (``bar status``, ``bar controllers`` …).
 
-Where the stack is comes from the same options as ``bar mode``: ``--config`` (its
-``transport:`` section; default ``configs/bar_lite.yaml``) or ``--connect ENDPOINT``.
-:func:`add_stack_options` and :func:`stack_address` are the one place that decides it.
+Where the stack is (its endpoints and key prefix) is the command line's business:
+:mod:`bar.cli.stack_args` decides it, with the same options as ``bar mode``.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
-from pathlib import Path
 from typing import Any
 
 from bar.errors import BarError
 from bar.introspect.server import introspection_key
-
-
-def add_stack_options(p: argparse.ArgumentParser) -> None:
-    """``--config``, ``--connect``, ``--timeout`` as ``bar mode`` has them."""
-    from bar.cli.validate import DEFAULT_CONFIG
-
-    p.add_argument("--config", default=DEFAULT_CONFIG,
-                   help="robot file whose transport section says where the stack listens")
-    p.add_argument("--connect", action="append", metavar="ENDPOINT",
-                   help="the stack's Zenoh endpoint (default: the config's transport.listen)")
-    p.add_argument("--timeout", type=float, default=5.0, metavar="S",
-                   help="seconds to wait for the answer (default 5)")
-
-
-def stack_address(args: argparse.Namespace) -> tuple[list[str], str]:
-    """(endpoints, key prefix) of the stack the options name."""
-    from bar.cli.mode import transport_of
-
-    if args.connect:
-        prefix = transport_of(args.config).key_prefix if Path(args.config).is_file() else "bar"
-        return list(args.connect), prefix
-    spec = transport_of(args.config)
-    return spec.peer_endpoints(), spec.key_prefix
 
 
 class StackClient:
@@ -47,12 +21,6 @@ class StackClient:
         self.prefix = prefix
         self.timeout = timeout
         self.bridge: Any = None
-
-    @classmethod
-    def from_args(cls, args: argparse.Namespace) -> StackClient:
-        """The client the command line asks for."""
-        endpoints, prefix = stack_address(args)
-        return cls(endpoints, prefix, args.timeout)
 
     def __enter__(self) -> StackClient:
         from bar.transport import Bus

@@ -31,12 +31,12 @@ import time
 from collections import Counter, deque
 from typing import TYPE_CHECKING, Any
 
+from bar.config.ros2_spec import Ros2Spec
 from bar.modes.spec import Intent
 from bar.msgs import ControlMode, Imu, JointState, SafetyStatus
 from bar.ros2 import convert
+from bar.ros2.convert import DiagnosticArray
 from bar.ros2.env import prepare
-from bar.ros2.spec import Ros2Spec
-from bar.runtime.diagnostics import DIAGNOSTICS_TOPIC, DiagnosticArray
 from bar.transport import Subscription, reliable
 
 if TYPE_CHECKING:
@@ -50,6 +50,7 @@ SAFETY = "/safety_status"
 JOY = "/joy"
 CMD_VEL = "/cmd_vel"
 TRIGGER_PREFIX = "/bar/mode/"
+DIAGNOSTICS_TOPIC = "/diagnostics"
 MODE_BACKLOG = 256
 DIAGNOSTICS_PERIOD_S = 1.0
 

@@ -15,7 +15,15 @@ from typing import Any
 import numpy as np
 
 from bar.msgs import ControlMode, Imu, JointState, Joy, SafetyStatus, Twist
-from bar.runtime.diagnostics import DiagnosticArray
+
+try:  # the diagnostics messages moved to bar.msgs (issue 10); older trees have them in runtime
+    from bar.msgs import DiagnosticArray, DiagnosticStatus, Level  # type: ignore
+except ImportError:
+    from bar.runtime.diagnostics import (  # type: ignore
+        DiagnosticArray,
+        DiagnosticStatus,
+        Level,
+    )
 
 ROS_LEVELS = (b"\x00", b"\x01", b"\x02", b"\x03")
 """diagnostic_msgs/DiagnosticStatus levels OK, WARN, ERROR, STALE as the byte field wants."""
@@ -132,8 +140,6 @@ def diagnostics(array_cls: Any, status_cls: Any, kv_cls: Any, msg: DiagnosticArr
 
 def safety_diagnostic(status: SafetyStatus) -> Any:
     """The safety monitor's verdict as a bar DiagnosticStatus (for /diagnostics)."""
-    from bar.runtime.diagnostics import DiagnosticStatus, Level
-
     return DiagnosticStatus("safety", Level.OK if status.ok else Level.ERROR,
                             status.message or ("ok" if status.ok else "fault"),
                             {"faults": float(len(status.faults))})

@@ -18,10 +18,10 @@ import pytest
 pytest.importorskip("rclpy", reason="needs the ros2 extra: pip install 'bar[ros2]'")
 
 from bar.config import load_config
+from bar.config.ros2_spec import Ros2Spec
 from bar.msgs import Twist
 from bar.ros2.bridge import Ros2Bridge
 from bar.ros2.env import ros_environment
-from bar.ros2.spec import Ros2Spec
 from bar.runtime import ControlLoop, build_stack
 
 ROOT = Path(__file__).resolve().parents[3]

@@ -21,9 +21,9 @@ from bar.msgs import ControlMode, Header, SafetyStatus
 from bar.msgs import Imu as BarImu
 from bar.msgs import JointState as BarJointState
 from bar.ros2 import convert
-from bar.runtime.diagnostics import DiagnosticArray as BarDiagnostics
-from bar.runtime.diagnostics import DiagnosticStatus as BarStatus
-from bar.runtime.diagnostics import Level
+from bar.ros2.convert import DiagnosticArray as BarDiagnostics
+from bar.ros2.convert import DiagnosticStatus as BarStatus
+from bar.ros2.convert import Level
 
 ROOT = Path(__file__).resolve().parents[3]
 

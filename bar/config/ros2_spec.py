@@ -1,4 +1,7 @@
-"""The robot file's ``ros2:`` section: whether and how the stack joins a ROS 2 graph."""
+"""The robot file's ``ros2:`` section: whether and how the stack joins a ROS 2 graph.
+
+Used by :mod:`bar.ros2.bridge`; here, in config, because the robot file's schema holds it.
+"""
 
 from __future__ import annotations
 
