@@ -28,7 +28,9 @@ import signal  # noqa: E402
 from typing import Any  # noqa: E402
 
 COMMAND_MODULES = ("validate", "diagram", "sim", "plot", "init", "run", "can", "joy", "demo",
-                   "policy", "mode")
+                   "policy", "mode",
+                   # introspection of a running stack (docs/ros2.md)
+                   "status", "controllers", "hardware_cmd", "topic")
 EXIT_STDOUT_CLOSED = 141
 """128 + SIGPIPE: what the shell shows for a tool whose reader went away."""
 

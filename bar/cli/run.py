@@ -28,6 +28,9 @@ from bar.errors import BarError
 from bar.hardware import SimulatedHardware
 from bar.input import GamepadPublisher, KeyboardIntents
 from bar.input.keyboard import help_line
+from bar.introspect.server import IntrospectionServer
+from bar.record.live import LiveServer
+from bar.ros2.bridge import start_ros2
 from bar.runtime import ControlLoop, WallClock, build_stack
 from bar.runtime.pacer import Pacer, RealtimeReport, request_realtime
 from bar.runtime.script import ScriptRunner, parse_script
@@ -53,6 +56,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--priority", type=int, default=80, help="SCHED_FIFO priority (default 80)")
     p.add_argument("--no-transport", action="store_true",
                    help="do not open the Zenoh bridge (bar mode, remote policy runners)")
+    p.add_argument("--live", action="store_true",
+                   help="serve the run to Foxglove on ws://127.0.0.1:8765 (needs bar[live])")
+    p.add_argument("--live-port", type=int, default=8765, metavar="PORT",
+                   help="the Foxglove server's port (default 8765)")
+    p.add_argument("--ros2", action="store_true",
+                   help="put the stack on the ROS 2 graph (needs bar[ros2]; docs/ros2.md)")
     p.add_argument("--cpu", type=int, help="CPU to pin the loop to (default: the last one)")
     p.set_defaults(run=run)
 
@@ -199,8 +208,17 @@ def _run(args: argparse.Namespace, err: Console) -> int:
     if not args.verbose:  # each motor fault is printed below; the log would repeat it
         logging.getLogger("bar.hardware.mit.driver").setLevel(logging.ERROR)
     bridge = None if args.no_transport else _open_bridge(stack)
+    introspection = (IntrospectionServer(loop, bridge.session, bridge.prefix).open()
+                     if bridge is not None else None)
+    ros2 = live = None
     with STOPS.cooperative(note=err.note, shielding="the motors have left motor mode"):
         try:
+            ros2 = start_ros2(stack, args.ros2)
+            if args.live:
+                live = LiveServer(loop, port=args.live_port).open()
+                _say(f"live: Foxglove on {live.url}")
+            if ros2 is not None:
+                _say(f"ros2: node {ros2.spec.node_name} on the ROS 2 graph (docs/ros2.md)")
             loop.start()
             _say(f"{stack.clock.now():8.3f} s  start in {stack.mode_manager.state}: "
                  f"{', '.join(stack.manager.active_controllers())}")
@@ -220,6 +238,12 @@ def _run(args: argparse.Namespace, err: Console) -> int:
             _shutdown(loop, keyboard, gamepad)
             for line in _motor_report(stack):  # said before a deferred signal may end it
                 _say(line)
+            if live is not None:
+                live.close()
+            if ros2 is not None:
+                ros2.close()
+            if introspection is not None:
+                introspection.close()
             if bridge is not None:
                 bridge.close()
     STOPS.act_on_second()  # the motors are out of motor mode: a second signal ends it here

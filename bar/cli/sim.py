@@ -26,13 +26,18 @@ from bar.cli.validate import DEFAULT_CONFIG
 from bar.errors import BarError
 from bar.hardware import MujocoHardware
 from bar.hardware.mujoco_base import format_base, release_markers
+from bar.introspect.server import IntrospectionServer
 from bar.record import McapRecorder, plot_recording
+from bar.record.live import LiveServer
+from bar.record.ros2_recorder import Ros2McapRecorder
+from bar.ros2.bridge import start_ros2
 from bar.runtime import ControlLoop, build_stack
 from bar.runtime.piano_session import piano_script
 from bar.runtime.remote_runner import MODES as RUNNER_MODES
 from bar.runtime.remote_runner import RemoteRunner, start_remote_runner
 from bar.runtime.script import ScriptEvent, parse_script
 from bar.runtime.session import DEFAULT_SCRIPT, SessionSummary, run_session
+from bar.transport.zenoh_bridge import ZenohBridge
 from bar.validation import load_validated
 
 SIM_SCRIPT = ("1.0:damp,2.0:load,6.5:start_remote,10.5:damp,11.5:load,16.0:start_locomotion,"
@@ -61,9 +66,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--realtime", action="store_true", help="pace the run to the wall clock")
     p.add_argument("--viewer", action="store_true", help="show MuJoCo's viewer")
     p.add_argument("--record", metavar="FILE.mcap", help="record topics to MCAP")
+    p.add_argument("--record-ros2", metavar="FILE.mcap",
+                   help="record in ROS 2 types (JointState, Imu, /tf …; needs bar[ros2])")
     p.add_argument("--plot", metavar="FILE.png", help="plot joints and modes at the end")
     p.add_argument("--summary", metavar="FILE.json", help="write the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--transport", action="store_true",
+                   help="open the robot file's Zenoh transport, so bar mode, bar status, bar "
+                        "controllers, bar hardware and bar topic reach this run")
+    p.add_argument("--live", action="store_true",
+                   help="serve the run to Foxglove over WebSocket (needs bar[live]; docs/ros2.md)")
+    p.add_argument("--live-port", type=int, default=8765, metavar="PORT",
+                   help="the Foxglove server's port on 127.0.0.1 (default 8765; 0: any free)")
+    p.add_argument("--ros2", action="store_true",
+                   help="put the stack on the ROS 2 graph (needs bar[ros2]; docs/ros2.md)")
     p.set_defaults(run=run)
 
 
@@ -196,7 +212,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         with log_to(err), STOPS.cooperative(
                 note=err.note, shielding="the recording and the summary are written"):
-            return _run(args, script, loop, out, err)
+            return _run(args, script, loop, out, err, report.loaded.config.transport)
     finally:
         out.close()
         trouble = out.trouble("bar sim: stdout")
@@ -206,13 +222,15 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace, script: list[ScriptEvent], loop: ControlLoop,
-         out: Console, err: Console) -> int:
+         out: Console, err: Console, transport: Any) -> int:
+    stack = loop.stack
     temp_dir = None
     record_path = args.record
     if args.plot and not record_path:
         temp_dir = tempfile.TemporaryDirectory(prefix="bar-sim-")
         record_path = str(Path(temp_dir.name) / "run.mcap")
     recorder = McapRecorder(record_path, loop) if record_path else None
+    ros2_recorder = Ros2McapRecorder(args.record_ros2, loop) if args.record_ros2 else None
     hardware = loop.stack.hardware
 
     def diverged() -> str:
@@ -227,20 +245,42 @@ def _run(args: argparse.Namespace, script: list[ScriptEvent], loop: ControlLoop,
         remote = any(e.action == "intent" and e.arg == "start_remote" for e in script)
         runner_mode = "process" if remote else "none"
     remote_runner: RemoteRunner | None = None
+    ros2 = None
+    own_bridge = introspection = live = None
     try:
+        ros2 = start_ros2(stack, args.ros2)
+        if args.live:
+            live = LiveServer(loop, port=args.live_port).open()
+            if not args.quiet:
+                err.say(f"bar sim: Foxglove live view on {live.url}")
         if runner_mode != "none" or args.runner == "none":
             remote_runner = start_remote_runner(loop, args.config, runner_mode,
                                                 cancelled=STOPS.requested)
             if remote_runner.mode != runner_mode and not args.quiet:
                 err.say(f"bar sim: {remote_runner.note}")
+        bridge = remote_runner.bridge if remote_runner is not None else None
+        if bridge is None and args.transport:
+            own_bridge = bridge = ZenohBridge.for_stack(stack.bus, transport).open()
+        if bridge is not None:
+            introspection = IntrospectionServer(loop, bridge.session, bridge.prefix).open()
         summary = run_session(loop, script, args.duration, args.realtime,
                               _progress(not args.quiet, err), stop_check=diverged,
                               interrupt=stopped_by)
     finally:
+        if live is not None:
+            live.close()
+        if introspection is not None:
+            introspection.close()
+        if own_bridge is not None:
+            own_bridge.close()
+        if ros2 is not None:
+            ros2.close()
         if remote_runner is not None:
             remote_runner.close()
         if recorder is not None:
             recorder.close()
+        if ros2_recorder is not None:
+            ros2_recorder.close()
         loop.stop()
     if STOPS.requested() and not summary.stopped_by:  # the signal came after the last tick
         summary.interrupted, summary.stopped_by = True, stopped_by()
@@ -257,6 +297,9 @@ def _run(args: argparse.Namespace, script: list[ScriptEvent], loop: ControlLoop,
         failures.append(recorder.error)
     elif args.record:
         out.say(f"recording: {args.record} ({recorder.messages if recorder else 0} messages)")
+    if ros2_recorder is not None:
+        out.say(f"recording (ROS 2 types): {args.record_ros2} "
+                f"({sum(ros2_recorder.messages.values())} messages)")
     if args.summary:
         written = _write_summary(Path(args.summary), summary)
         if written:

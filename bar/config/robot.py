@@ -16,6 +16,7 @@ from typing import Annotated, Any
 
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 
+from bar.config.ros2_spec import Ros2Spec
 from bar.control import JointLimits
 from bar.controllers.params import DEFER_CHECKS
 from bar.hardware import HardwareSpec, MockHardwareSpec
@@ -161,3 +162,4 @@ class RobotConfig(Spec):
             self.transport = self.transport.model_copy(
                 update={"namespace": namespace_of(self.robot.name)})
         return self
+    ros2: Ros2Spec = Field(default_factory=Ros2Spec)

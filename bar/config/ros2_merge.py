@@ -86,7 +86,8 @@ def import_ros2_file(data: Any, positions: Positions,
     checker.problems += imported.problems
     if not imported.section:
         return None, imported.unchecked
-    cm_key = next(k for k in data if node_name(k) == "controller_manager")
-    out.graft(positions, (cm_key, ROS_KEY), CM_PATH)  # the manager itself, for its problems
+    cm_key = next((k for k in data if node_name(k) == "controller_manager"), None)
+    if cm_key is not None:  # the manager itself, for its problems
+        out.graft(positions, (cm_key, ROS_KEY), CM_PATH)
     checker.positions = out
     return imported.section, imported.unchecked

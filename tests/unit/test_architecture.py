@@ -33,7 +33,8 @@ LAYERS: list[set[str]] = [
     {"config"},  # the robot file: composes every package's spec
     {"validation"},
     {"runtime"},  # the stack, the loop, and the applications: policy runners
-    {"record"},  # records a running ControlLoop, so above runtime; only the CLI uses it
+    # records or serves a running ControlLoop, so above runtime; only the CLI uses them
+    {"record", "ros2", "introspect"},
     {"cli"},
     {"bar"},  # bar/__init__.py: the public facade
 ]
