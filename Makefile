@@ -44,6 +44,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/sim.py
 	$(BIN)/python bench/policy.py
 	$(BIN)/python bench/can_bus.py
+	$(BIN)/python bench/startup.py
 
 docs: $(STAMP)
 	$(BIN)/python -m bar.modes.export --update-docs

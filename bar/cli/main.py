@@ -29,22 +29,77 @@ from typing import Any  # noqa: E402
 
 COMMAND_MODULES = ("validate", "diagram", "sim", "plot", "init", "run", "can", "joy", "demo",
                    "policy", "mode")
+COMMAND_HELP = {
+    "validate": "check robot files (or ROS 2 controller files)",
+    "diagram": "draw the statechart (mermaid, dot, svg) or export it as SCXML",
+    "sim": "run the whole stack on the simulated robot",
+    "plot": "plot a recording made with bar sim --record",
+    "init": "write a starting robot file for an MJCF (or URDF) model",
+    "run": "run the stack on the robot, on the wall clock",
+    "can": "MIT-mode CAN bring-up: encode, decode, scan",
+    "joy": "print live gamepad button and axis indices",
+    "demo": "run the operator's session on mock hardware",
+    "policy": "inspect, attach metadata to, or run an ONNX policy",
+    "mode": "send DAMP, LOAD, START_* or QUIT to a running stack",
+}
+"""Each command's one-line help, so that ``bar --help`` lists the commands without importing
+them (a test checks these match the modules' own). A command missing here is imported."""
 EXIT_STDOUT_CLOSED = 141
 """128 + SIGPIPE: what the shell shows for a tool whose reader went away."""
+_GLOBAL_FLAGS = ("-v", "--verbose")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every subcommand (this imports them: the heavy part)."""
+def command_of(argv: list[str]) -> str | None:
+    """The command word in ``argv`` (the first word that is not a global flag), or None.
+
+    None also when help or the version is asked for before any command: then no command
+    module is needed at all.
+    """
+    for word in argv:
+        if word in _GLOBAL_FLAGS:
+            continue
+        if word.startswith("-"):
+            return None
+        return word
+    return None
+
+
+def build_parser(only: str | None = None, *, every: bool = True) -> argparse.ArgumentParser:
+    """The argument parser.
+
+    With ``every`` (the default) each subcommand's module is imported and adds its parser.
+    Otherwise only the module of ``only`` is (start-up: ``bar validate`` must not pay for
+    MuJoCo, onnxruntime or Zenoh, ``bar --help`` for anything): the other commands get a
+    placeholder with their help line, so that ``bar --help`` and a misspelt command read as
+    before. ``-v`` is accepted after the command too.
+    """
     import importlib
+
+    from bar import __version__
 
     parser = argparse.ArgumentParser(
         prog="bar", description="Statechart-driven controllers for MIT-mode humanoids."
     )
     parser.add_argument("-v", "--verbose", action="store_true", help="log more")
+    parser.add_argument("--version", action="version", version=f"bar {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMAND_MODULES:
-        importlib.import_module(f"bar.cli.{name}").add_parser(sub)
+        if every or name == only or name not in COMMAND_HELP:
+            importlib.import_module(f"bar.cli.{name}").add_parser(sub)
+            # SUPPRESS: without -v after the command, the top-level value stands.
+            sub.choices[name].add_argument("-v", "--verbose", action="store_true",
+                                           default=argparse.SUPPRESS, help="log more")
+        else:
+            sub.add_parser(name, help=COMMAND_HELP[name], add_help=False)
     return parser
+
+
+def parse(argv: list[str] | None) -> argparse.Namespace:
+    """Parse ``argv`` (default ``sys.argv[1:]``), importing only the command it names."""
+    words = sys.argv[1:] if argv is None else list(argv)
+    name = command_of(words)
+    known = name in COMMAND_MODULES
+    return build_parser(name if known else None, every=False).parse_args(words)
 
 
 def _silence_stdout() -> None:
@@ -72,8 +127,7 @@ def main(argv: list[str] | None = None) -> int:
     command = "bar"
     try:
         try:
-            parser = build_parser()
-            args = parser.parse_args(argv)
+            args = parse(argv)
             command = f"bar {args.command}"
             logging.raiseExceptions = False  # a failing log stream is not a control failure
             logging.basicConfig(
