@@ -28,12 +28,13 @@ from numpy.typing import NDArray
 
 from bar.policy.errors import PolicyError
 from bar.policy.metadata import PolicyMetadata
-from bar.policy.observation import ObservationPacker
+from bar.policy.observation import ObservationPacker, packed_frame
 from bar.policy.onnx_model import OnnxPolicyModel
 from bar.policy.readers import MetadataReading
-from bar.policy.terms import Frame, TermContext
+from bar.policy.terms import TermContext
 
 F64 = NDArray[np.float64]
+_sum = np.add.reduce  # the ufunc's method: ndarray.sum's Python wrapper costs ~1 µs more
 
 
 def load_metadata(path: str | Path) -> MetadataReading:
@@ -96,7 +97,8 @@ class PolicyEngine:
         model.bind(self.packer.output)
         self.needs_imu = self.packer.needs_imu
         self.needs_base_velocity = self.packer.needs_base_velocity
-        self.frame = Frame.zeros(n)
+        self.frame, frame_data = packed_frame(n)
+        self.packer.bind_frame(self.frame, frame_data)
         perm = joint_map(names, target_joints, target_name)
         self.policy_to_target = perm
         """Policy-order array ``a`` in target order: ``a[policy_to_target]``."""
@@ -134,13 +136,18 @@ class PolicyEngine:
         self.target_position[:] = self.target_default
 
     def set_state(self, position: F64, velocity: F64) -> None:
-        """Copy measured joint state given in *target* order into the frame."""
+        """Copy measured joint state given in *target* order into the frame.
+
+        ``ndarray.take`` with ``mode="clip"`` for every gather here: the indices are a
+        permutation checked at construction; with the default mode numpy buffers ``out``
+        (~3 µs a call instead of ~0.8), and ``np.take`` adds a Python wrapper.
+        """
         if self._identity:
             np.copyto(self.frame.position, position)
             np.copyto(self.frame.velocity, velocity)
         else:
-            np.take(position, self.target_to_policy, out=self.frame.position)
-            np.take(velocity, self.target_to_policy, out=self.frame.velocity)
+            position.take(self.target_to_policy, out=self.frame.position, mode="clip")
+            velocity.take(self.target_to_policy, out=self.frame.velocity, mode="clip")
 
     def step(self, time: float) -> F64 | None:
         """Pack, infer, map; the target-order position targets, or None if non-finite."""
@@ -148,15 +155,16 @@ class PolicyEngine:
         frame.time = time
         self.packer.pack(frame)
         raw = self.model.run()
-        if not math.isfinite(float(raw.sum())):
+        if not math.isfinite(_sum(raw)):
             self.non_finite += 1
             return None
-        np.copyto(self.action, raw)
+        action = self.action
+        np.copyto(action, raw)
         target = self.target_position
         if self._identity:
-            np.multiply(self.action, self.target_scale, out=target)
+            np.multiply(action, self.target_scale, out=target)
         else:
-            np.take(self.action, self.policy_to_target, out=target)
+            action.take(self.policy_to_target, out=target, mode="clip")
             np.multiply(target, self.target_scale, out=target)
         np.add(target, self.target_offset, out=target)
         self.steps += 1

@@ -18,7 +18,51 @@ from numpy.typing import NDArray
 
 from bar.policy.errors import PolicyError
 from bar.policy.metadata import ObservationTermSpec
-from bar.policy.terms import Frame, ObservationTerm, TermContext, build_term
+from bar.policy.terms import (
+    BaseAngularVelocity,
+    BaseLinearVelocity,
+    Frame,
+    JointPosition,
+    JointVelocity,
+    LastAction,
+    ObservationTerm,
+    TermContext,
+    VelocityCommand,
+    build_term,
+)
+
+FRAME_FIELDS = ("position", "velocity", "last_action", "orientation", "angular_velocity",
+                "velocity_command", "base_linear_velocity")
+"""The Frame arrays a packed frame (:func:`packed_frame`) keeps in one buffer, in order."""
+
+_COPIES: dict[type, str] = {
+    BaseAngularVelocity: "angular_velocity",
+    BaseLinearVelocity: "base_linear_velocity",
+    JointPosition: "position",
+    JointVelocity: "velocity",
+    LastAction: "last_action",
+    VelocityCommand: "velocity_command",
+}
+"""Built-in terms that only copy (part of) one Frame array: the packer gathers them all in
+one ``np.take`` from a packed frame instead of calling each. Exact types only: a subclass
+may compute something else."""
+
+
+def packed_frame(n: int) -> tuple[Frame, NDArray[np.float64]]:
+    """A Frame for ``n`` joints (at rest, upright) whose arrays are views of one buffer.
+
+    The buffer is returned too; :meth:`ObservationPacker.bind_frame` uses it to gather the
+    copying terms in one call. The arrays must be written in place (``[:] =``), never
+    replaced.
+    """
+    sizes = (n, n, n, 4, 3, 3, 3)
+    data = np.zeros(sum(sizes))
+    views, start = {}, 0
+    for name, size in zip(FRAME_FIELDS, sizes, strict=True):
+        views[name] = data[start:start + size]
+        start += size
+    views["orientation"][0] = 1.0
+    return Frame(**views), data  # type: ignore[arg-type]  # time keeps its default
 
 
 class ObservationPacker:
@@ -62,6 +106,64 @@ class ObservationPacker:
         self._clip = (low, high) if np.isfinite(low).any() or np.isfinite(high).any() else None
         self._calls = [(t.compute, out) for t, out in zip(self.terms, self._slices, strict=True)]
         self._fresh = True
+        self._bound: Frame | None = None
+        self._gather: tuple[NDArray[np.float64], NDArray[np.intp], NDArray[np.float64],
+                            NDArray[np.float64] | None] | None = None
+        self._computed = self._calls
+
+    def bind_frame(self, frame: Frame, data: NDArray[np.float64]) -> None:
+        """Pack ``frame`` (made by :func:`packed_frame`, ``data`` its buffer) in one pass.
+
+        The copying terms become one ``np.take`` from ``data`` into a float64 work vector
+        (joint positions less the default in one subtraction), the other terms compute into
+        the same vector, then one clip, one scale and one cast into :attr:`output`. Other
+        frames still pack term by term.
+        """
+        base = data.ctypes.data
+        index = np.zeros(self.current_dim, dtype=np.intp)
+        offset = np.zeros(self.current_dim)
+        computed = []
+        work = np.zeros(self.current_dim)
+        start = 0
+        for term in self.terms:
+            size = term.size
+            field = _COPIES.get(type(term))
+            if field is None:
+                computed.append((term.compute, work[start:start + size]))
+            else:
+                source = getattr(frame, field)
+                first = (source.ctypes.data - base) // source.itemsize
+                if not (source.base is data and 0 <= first < data.size):
+                    raise PolicyError(f"frame.{field} is not a view of the packed frame")
+                picks = term.index if isinstance(term, VelocityCommand) else np.arange(size)
+                index[start:start + size] = first + picks
+                if isinstance(term, JointPosition):
+                    offset[start:start + size] = term.context.default_position
+            start += size
+        self._bound = frame
+        self._computed = computed
+        self._gather = (data, index, work, offset if offset.any() else None)
+
+    def pack(self, frame: Frame) -> NDArray[np.float32]:
+        """Compute every term for ``frame``; return :attr:`output` (shape (1, dim))."""
+        gather = self._gather
+        if gather is None or frame is not self._bound:
+            return self._pack_terms(frame)
+        data, index, work, offset = gather
+        data.take(index, out=work, mode="clip")  # mode: see PolicyEngine.set_state
+        for compute, out in self._computed:
+            compute(frame, out)
+        if offset is not None:
+            np.subtract(work, offset, out=work)
+        if self._clip is not None:
+            np.maximum(work, self._clip[0], out=work)
+            np.minimum(work, self._clip[1], out=work)
+        if self._scale is not None:
+            np.multiply(work, self._scale, out=work)
+        np.copyto(self._current, work)  # plain: the float32 ONNX input itself
+        if not self._plain:
+            self._shift_history()
+        return self.output
 
     def reset(self) -> None:
         """Start a new episode: every term resets, history refills on the next step."""
@@ -69,8 +171,8 @@ class ObservationPacker:
             term.reset()
         self._fresh = True
 
-    def pack(self, frame: Frame) -> NDArray[np.float32]:
-        """Compute every term for ``frame``; return :attr:`output` (shape (1, dim))."""
+    def _pack_terms(self, frame: Frame) -> NDArray[np.float32]:
+        """:meth:`pack` term by term (a frame not bound with :meth:`bind_frame`)."""
         for compute, out in self._calls:
             compute(frame, out)
         current = self._current
@@ -79,15 +181,20 @@ class ObservationPacker:
         if self._scale is not None:
             np.multiply(current, self._scale, out=current)
         if not self._plain:
-            fresh = self._fresh
-            for block, values, size in self._history:
-                if fresh:
-                    block.reshape(-1, size)[:] = values
-                else:
-                    block[:-size] = block[size:]
-                    block[-size:] = values
+            self._shift_history()
         self._fresh = False
         return self.output
+
+    def _shift_history(self) -> None:
+        """Shift each term's history by one block and write the current values last."""
+        fresh = self._fresh
+        for block, values, size in self._history:
+            if fresh:
+                block.reshape(-1, size)[:] = values
+            else:
+                block[:-size] = block[size:]
+                block[-size:] = values
+        self._fresh = False
 
 
 def _per_value(spec: ObservationTermSpec, key: str, value: float | list[float],

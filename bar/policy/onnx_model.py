@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -146,6 +147,9 @@ class OnnxPolicyModel:
         self.output_name = action_output(self.outputs).name if self.outputs else ""
         self._output_names = [self.output_name]
         self._feed: dict[str, NDArray[np.float32]] = {}
+        self._binding: Any = None
+        self._action: NDArray[np.float32] | None = None
+        self._action_shape: tuple[int, ...] | None = None
         self.input_dtype = np.float64 if self.inputs and self.inputs[0].dtype == "float64" \
             else np.float32
 
@@ -169,19 +173,48 @@ class OnnxPolicyModel:
         except Exception as exc:
             raise PolicyError(f"{self.path.name} does not run on an observation of "
                               f"{obs_dim} values: {exc}") from None
+        self._action_shape = tuple(np.asarray(out).shape)
         if np.asarray(out).size != action_dim:
             raise PolicyError(f"{self.path.name}: output {self.output_name} gave "
                               f"{np.asarray(out).size} values; the metadata names "
                               f"{action_dim} joints")
 
     def bind(self, observation: NDArray[np.float32]) -> None:
-        """Use ``observation`` (the packer's output buffer) as the input of every :meth:`run`."""
+        """Use ``observation`` (the packer's output buffer) as the input of every :meth:`run`.
+
+        For a float32 model whose action shape :meth:`check` saw, input and output are bound
+        once with ORT's IOBinding to preallocated buffers: :meth:`run` then converts no
+        dict, allocates no output array, and costs about half of ``InferenceSession.run``.
+        Otherwise (float64 input, no check yet) each run feeds the buffer as before.
+        """
         if len(self.inputs[0].shape) == 1:
             observation = observation[0]
         self._feed = {self.input_name: observation}
+        self._binding = None
+        shape = self._action_shape
+        if (shape is None or observation.dtype != np.float32 or self.input_dtype != np.float32
+                or action_output(self.outputs).dtype != "float32"
+                or not observation.flags.c_contiguous):
+            return
+        action = np.zeros(shape, dtype=np.float32)
+        binding = self.session.io_binding()
+        binding.bind_input(self.input_name, "cpu", 0, np.float32, list(observation.shape),
+                           observation.ctypes.data)
+        binding.bind_output(self.output_name, "cpu", 0, np.float32, list(shape),
+                            action.ctypes.data)
+        self._binding = binding
+        self._action = action  # kept alive: ORT writes into its memory
+        self._flat_action = action.reshape(-1)
 
     def run(self) -> NDArray[np.float32]:
-        """One inference on the bound observation; the flat action."""
+        """One inference on the bound observation; the flat action.
+
+        With IOBinding the array returned is the same buffer every step (overwritten by the
+        next run): copy what must be kept.
+        """
+        if self._binding is not None:
+            self.session.run_with_iobinding(self._binding)
+            return self._flat_action
         out: NDArray[np.float32] = self.session.run(self._output_names, self._feed)[0]
         return out.reshape(-1)
 
