@@ -12,10 +12,20 @@ state (the runner stamps it with the state's stamp). The command then arrives at
 time *t* and is applied from tick *t* + 1, every run the same: deterministic, and as fast
 as the runner allows.
 
-It never waits for a runner that is not there: not while the runner's Zenoh liveliness
-token is absent (a killed runner's disappears when its connection drops), and after a wait
-of ``wait_s`` without an answer it stops waiting until the runner answers again. The
-``cancelled`` (bar sim: a signal came) ends a wait within 50 ms. The
+It waits only for steps the runner knows to answer: the runner publishes nothing while the
+stack's last ``/control_mode`` says its controller is inactive, so after a switch to the
+runner's controller the lockstep waits from the first policy step whose joint state was
+published after ``/control_mode`` announced it. The mode manager publishes before the
+controllers run (the broadcaster publishes the joint state), and Zenoh delivers the stack's
+messages in order, so the runner has heard the announcement before that step's joint
+state. The steps before are idle for the runner in every run alike.
+
+It never waits for a runner that is not there: not while the
+runner's Zenoh liveliness token is absent (a killed runner's disappears when its
+connection drops; the token is checked every 50 ms during a wait too), and after a wait
+of ``wait_s`` without an answer it stops waiting until the runner answers again (logged as
+a warning; docs/performance.md says why this is not yet an error).
+The ``cancelled`` (bar sim: a signal came) ends a wait within 50 ms. The
 staleness rules are untouched: they run on the control clock in the controller, so a
 runner that dies mid-run leaves the robot in the stale policy within
 ``stale_command_timeout_ms`` plus a tick of *simulated* time.
@@ -32,12 +42,15 @@ from dataclasses import dataclass
 from typing import Any
 
 from bar.control import LifecycleState
+from bar.modes.mode_manager import CONTROL_MODE_TOPIC
 from bar.policy.checks import policy_step
 from bar.runtime.stack import Stack
 from bar.transport import reliable
 
 log = logging.getLogger(__name__)
 CANCEL_POLL_S = 0.05
+WAIT_S = 1.0
+"""Wall seconds a live runner may take to answer one policy step before it is given up on."""
 
 
 @dataclass
@@ -48,18 +61,28 @@ class LockstepStats:
     wall_waiting_s: float = 0.0
     timeouts: int = 0
     skipped_not_alive: int = 0
+    skipped_not_announced: int = 0
+    """Steps before the runner could know its controller is active (it idles on them)."""
+    answered_before_wait: int = 0
+    """Policy steps whose answer had arrived before the tick ended: no wait at all."""
+    longest_wait_s: float = 0.0
 
     def as_dict(self) -> dict[str, Any]:
-        """JSON-ready."""
+        """JSON-ready. ``mean_wait_ms``: the per-policy-step round trip the sim waited."""
+        mean = self.wall_waiting_s / self.waits if self.waits else 0.0
         return {"waits": self.waits, "wall_waiting_s": round(self.wall_waiting_s, 6),
-                "timeouts": self.timeouts, "skipped_not_alive": self.skipped_not_alive}
+                "timeouts": self.timeouts, "skipped_not_alive": self.skipped_not_alive,
+                "skipped_not_announced": self.skipped_not_announced,
+                "answered_before_wait": self.answered_before_wait,
+                "mean_wait_ms": round(mean * 1e3, 3),
+                "longest_wait_ms": round(self.longest_wait_s * 1e3, 3)}
 
 
 class RemoteLockstep:
     """``after_write`` hook: wait for the runner's answer to each of its steps."""
 
     def __init__(self, stack: Stack, controller: str, policy_dt: float,
-                 alive: Callable[[], bool], wait_s: float = 1.0,
+                 alive: Callable[[], bool], wait_s: float = WAIT_S,
                  cancelled: Callable[[], bool] | None = None) -> None:
         self.controller = stack.manager.controller(controller)
         self.cancelled = cancelled or (lambda: False)
@@ -70,8 +93,15 @@ class RemoteLockstep:
         self._latest = -math.inf
         self._cond = threading.Condition()
         self._last_grid: int | None = None
+        self._name = controller
         self._lost = False
+        self._announced = False  # the last /control_mode said our controller is active
         self._sub = stack.bus.subscribe(f"/{controller}/command", self._on_command, reliable(4))
+        self._mode_sub = stack.bus.subscribe(CONTROL_MODE_TOPIC, self._on_mode, reliable(4))
+
+    def _on_mode(self, msg: Any) -> None:
+        # Published in the control thread: no lock needed against __call__.
+        self._announced = getattr(msg, "active_controller", "") == self._name
 
     def _on_command(self, msg: Any) -> None:
         stamp = float(getattr(getattr(msg, "header", None), "stamp", -math.inf))
@@ -84,6 +114,7 @@ class RemoteLockstep:
     def close(self) -> None:
         """Stop listening."""
         self._sub.close()
+        self._mode_sub.close()
 
     def __call__(self, t: float) -> None:
         if self.controller.lifecycle_state is not LifecycleState.ACTIVE:
@@ -93,16 +124,22 @@ class RemoteLockstep:
         if grid == self._last_grid:
             return
         self._last_grid = grid
+        if not self._announced:
+            self.stats.skipped_not_announced += 1
+            return
         if not self.alive():
             self.stats.skipped_not_alive += 1
             return
         with self._cond:
-            if self._lost or self._latest >= t - 1e-9:
+            if self._lost:
+                return
+            if self._latest >= t - 1e-9:
+                self.stats.answered_before_wait += 1
                 return
             self.stats.waits += 1
             start = time.perf_counter()
             deadline = start + self.wait_s
-            answered = False
+            answered = gone = False
             while not self.cancelled():  # in slices, so that a stop is not held up
                 left = deadline - time.perf_counter()
                 if left <= 0:
@@ -111,10 +148,17 @@ class RemoteLockstep:
                                        timeout=min(left, CANCEL_POLL_S)):
                     answered = True
                     break
-            self.stats.wall_waiting_s += time.perf_counter() - start
-            if not answered and not self.cancelled():
-                self.stats.timeouts += 1
-                self._lost = True
-                log.warning("the policy runner did not answer the joint state of t = %.3f s "
-                            "within %.1f s of wall time; not waiting for it until it answers "
-                            "again", t, self.wait_s)
+                if not self.alive():  # killed mid-wait: the staleness rules take over
+                    gone = True
+                    break
+            waited = time.perf_counter() - start
+            self.stats.wall_waiting_s += waited
+            self.stats.longest_wait_s = max(self.stats.longest_wait_s, waited)
+        if gone:
+            self.stats.skipped_not_alive += 1
+        elif not answered and not self.cancelled():
+            self.stats.timeouts += 1
+            self._lost = True
+            log.warning("the policy runner did not answer the joint state of t = %.3f s "
+                        "within %.1f s of wall time; not waiting for it until it answers "
+                        "again", t, self.wait_s)

@@ -18,7 +18,11 @@ Staleness is judged by the RemotePolicyController on the control clock, never he
 **Inactive.** While ``/control_mode`` says the runner's controller is not active, the
 runner publishes nothing (its commands would only wait in the controller's buffer, and the
 controller never executes a command that arrived before its activation anyway); it steps
-as before when it has not heard ``/control_mode`` at all.
+as before when it has not heard ``/control_mode`` at all. The joint state of a step it
+idled on is kept: when ``/control_mode`` then announces the controller active with a stamp
+at or before that state's, the step is taken after all. Zenoh may deliver the two topics
+in either order; the stack published the announcement first, so the runner answers the
+same steps whatever the order (``bar sim``'s lockstep waits for exactly those).
 
 **Episodes.** The episode clock (phase clock, reference motion, song) starts at the first
 step after the runner starts, after the stack's ``/control_mode`` says the runner's
@@ -127,6 +131,8 @@ class PolicyRunner(RunnerInterface):
         self._episode_start: float | None = None
         self._active: bool | None = None
         """Whether the stack says our controller is active; None until /control_mode is heard."""
+        self._idle: JointState | None = None
+        """The joint state of the last step idled on (inactive), until a step is taken."""
         self._zeros = np.zeros(len(self.joints))
         self._last_report: dict[str, float] = {}
         self.imu: RealtimeBuffer[Imu] = RealtimeBuffer()
@@ -162,6 +168,11 @@ class PolicyRunner(RunnerInterface):
             if active and self._active is not True:
                 self._episode_start = None
             self._active = active
+            idle = self._idle
+            if active and idle is not None and float(idle.header.stamp) >= \
+                    float(msg.header.stamp) and float(idle.header.stamp) >= self._last_stamp:
+                self._last_grid = None  # announced before that state: take its step now
+                self._on_joint_state(idle)
 
     def _skip(self, reason: str) -> None:
         self.stats.skipped[reason] += 1
@@ -215,7 +226,9 @@ class PolicyRunner(RunnerInterface):
             # Commands for an inactive controller would only wait in its buffer; the episode
             # starts when the stack activates it.
             self.stats.idle_steps += 1
+            self._idle = msg
             return
+        self._idle = None
         if self._episode_start is None:
             self._episode_start = stamp
             engine.reset()

@@ -189,3 +189,41 @@ def test_runner_type_comes_from_the_spec() -> None:
 
     assert runner_class("bar/PolicyRunner") is PolicyRunner
     assert runner_class("bar/PianoPolicyRunner") is PianoPolicyRunner
+
+
+@pytest.mark.parametrize("announcement_first", [True, False])
+def test_the_step_after_activation_is_answered_whichever_topic_arrives_first(
+    loaded: LoadedConfig, announcement_first: bool,
+) -> None:
+    bus = Bus()
+    runner = make_runner(loaded, bus)
+    out = commands(bus)
+    pub = bus.publisher("/lite/joint_states")
+    mode = bus.publisher("/control_mode")
+    mode.publish(ControlMode(Header(1.0), "standby", "standby_controller"))
+    pub.publish(state(loaded, 1.0))  # idle: the controller is not active
+    active = ControlMode(Header(1.02), "remote", "remote_policy_controller")
+    if announcement_first:
+        mode.publish(active)
+        pub.publish(state(loaded, 1.02))
+    else:  # Zenoh delivered the state first; the stack had published the announcement first
+        pub.publish(state(loaded, 1.02))
+        mode.publish(active)
+    assert [c.header.stamp for c in out] == [1.02]
+    mode.publish(ControlMode(Header(1.04), "remote", "remote_policy_controller"))
+    assert len(out) == 1  # the announcement repeated: no second answer to the same state
+    runner.close()
+
+
+def test_an_announcement_stamped_after_the_idle_state_does_not_answer_it(
+    loaded: LoadedConfig,
+) -> None:
+    bus = Bus()
+    runner = make_runner(loaded, bus)
+    out = commands(bus)
+    bus.publisher("/control_mode").publish(ControlMode(Header(1.0), "standby", "x"))
+    bus.publisher("/lite/joint_states").publish(state(loaded, 1.0))
+    bus.publisher("/control_mode").publish(
+        ControlMode(Header(1.006), "remote", "remote_policy_controller"))
+    assert out == []  # switched mid-step: the runner answers from the next step on
+    runner.close()
