@@ -156,7 +156,9 @@ def test_stop_exits_motor_mode_on_every_motor() -> None:
     h.write(pd(0.0), 1.0)  # after stop: ignored, no exception
 
 
-def test_bad_frames_are_counted_and_the_driver_carries_on(hw: MitCanHardware) -> None:
+def test_bad_frames_are_counted_and_the_driver_carries_on() -> None:
+    hw = make(simulation={"process": False})  # a third sender joins python-can's virtual bus
+    hw.start()
     tick = Ticker(hw)
     other = can.Bus(interface="virtual", channel=hw.channel_of("can0"))
     try:
@@ -168,6 +170,7 @@ def test_bad_frames_are_counted_and_the_driver_carries_on(hw: MitCanHardware) ->
         assert tick.until(pd(0.0), lambda: hw.counters.unknown_id >= 3)
     finally:
         other.shutdown()
+        hw.stop()
     assert hw.counters.bad_length == 1
     assert hw.counters.unknown_id == 3
     assert not hw.state.motor_fault.any()

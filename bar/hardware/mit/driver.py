@@ -28,6 +28,7 @@ import atexit
 import logging
 import math
 import os
+import select
 import signal
 import threading
 import time
@@ -48,6 +49,7 @@ from bar.hardware.mit.codec import Special, decode_replies, encode_commands, spe
 from bar.hardware.mit.faults import MotorFaults
 from bar.hardware.mit.mapping import Motor, MotorMap
 from bar.hardware.mit.sim_motors import SimulatedMotors
+from bar.hardware.mit.sim_process import FirmwareProcesses
 from bar.hardware.mit.spec import MitCanHardwareSpec
 
 log = logging.getLogger(__name__)
@@ -79,19 +81,28 @@ class Counters:
 
 
 class _Bus:
-    """One opened channel and the motors on it."""
+    """One opened channel, the motors on it, and its reply lookup table."""
 
     def __init__(self, name: str, channel: str, motors: list[Motor]) -> None:
         self.name = name
         self.channel = channel
         self.index = np.array([m.index for m in motors], dtype=np.intp)
+        self.rows = [m.index for m in motors]
         self.motors = motors
         self.messages = [can.Message(arbitration_id=m.can_id, data=bytes(8), is_extended_id=False)
                          for m in motors]
         self.route: dict[tuple[int, int], int] = {
             key: m.index for m in motors for key in m.reply_keys()
         }
+        # Arbitration id → 256 entries by byte 0 → motor index (-1: none): a reply is
+        # filed with two lookups, no search and no tuple built.
+        self.table: dict[int, list[int]] = {}
+        for (arb, byte0), i in self.route.items():
+            self.table.setdefault(arb, [-1] * 256)[byte0] = i
         self.bus: can.BusABC | None = None
+        self.fd = -1
+        """The bus's file descriptor (-1: it has none, e.g. python-can's virtual bus)."""
+        self.pending = 0
         self.warned: set[object] = set()
 
 
@@ -118,15 +129,26 @@ class MitCanHardware:
             if spec.simulated(name):
                 sim_channels[name] = channel
             self._buses.append(_Bus(name, channel, [m for m in motors if m.bus == name]))
-        self.sim: SimulatedMotors | None = (
-            SimulatedMotors(motors, sim_channels, spec.simulation) if sim_channels else None
-        )
+        self.sim: SimulatedMotors | FirmwareProcesses | None = None
+        if sim_channels and spec.simulation.process:
+            self.sim = FirmwareProcesses(motors, list(sim_channels), spec.simulation)
+        elif sim_channels:
+            self.sim = SimulatedMotors(motors, sim_channels, spec.simulation)
         """The simulated motors of the virtual buses (None if there are none)."""
-        self._rx = np.zeros((n, 8), dtype=np.uint8)
-        self._rx_len = np.zeros(n, dtype=np.int64)
-        self._fresh = np.zeros(n, dtype=bool)
-        self._replied = np.zeros(n, dtype=bool)
+        # Per-frame bookkeeping goes to bytearrays (plain indexing, no numpy scalar per
+        # frame); the numpy views over the same memory are what the per-tick code uses.
+        self._rx_buf = bytearray(8 * n)
+        self._rx = np.frombuffer(self._rx_buf, dtype=np.uint8).reshape(n, 8)
+        self._len_buf = bytearray(n)
+        self._rx_len = np.frombuffer(self._len_buf, dtype=np.uint8)
+        self._fresh_buf = bytearray(n)
+        self._fresh = np.frombuffer(self._fresh_buf, dtype=np.bool_)
+        self._replied_buf = bytearray(n)
+        self._replied = np.frombuffer(self._replied_buf, dtype=np.bool_)
         self._frames = np.zeros((n, 8), dtype=np.uint8)
+        self._frames_view = memoryview(self._frames.data).cast("B")
+        self._written = False
+        """Whether commands went out since the last read (else read asks the motors)."""
         self._zero_cmd = np.zeros((n, 5))
         self.faults = MotorFaults(motors, self.map, spec.reply_timeout_ms)
         """Each motor's last status and temperature, and why it is faulted."""
@@ -174,7 +196,24 @@ class MitCanHardware:
             log.warning(fmt + " (counted; further ones are not logged)", *args)
 
     def _route(self, b: _Bus, msg: can.Message) -> int:
-        """File one received frame; the motor index, or -1."""
+        """File one received frame; the motor index, or -1 (counted and logged once)."""
+        data = msg.data
+        n = len(data)
+        row = b.table.get(msg.arbitration_id)
+        if (row is not None and (n == 8 or n == 6) and not msg.is_error_frame
+                and not msg.is_extended_id and not msg.is_remote_frame):
+            i = row[data[0]]
+            if i >= 0:
+                o = 8 * i
+                self._rx_buf[o:o + n] = data
+                self._len_buf[i] = n
+                self._fresh_buf[i] = 1
+                self.counters.frames_received += 1
+                return i
+        return self._reject(b, msg)
+
+    def _reject(self, b: _Bus, msg: can.Message) -> int:
+        """Count a frame that is no motor's reply."""
         if msg.is_error_frame:
             self.counters.error_frames += 1
             return -1
@@ -190,43 +229,67 @@ class MitCanHardware:
             self._warn_once(b, ("len", n), "%s: %d-byte frame from id 0x%X (replies are 6 or "
                             "8 bytes)", b.name, n, msg.arbitration_id)
             return -1
-        i = b.route.get((msg.arbitration_id, data[0]), -1)
-        if i < 0:
-            self.counters.unknown_id += 1
-            self._warn_once(b, ("id", msg.arbitration_id, data[0]), "%s: reply from unknown "
-                            "motor (id 0x%X, byte 0 0x%02X)", b.name, msg.arbitration_id,
-                            data[0])
-            return -1
-        self._rx[i, :n] = data
-        self._rx_len[i] = n
-        self._fresh[i] = True
-        self._replied[i] = True
-        self.counters.frames_received += 1
-        return i
+        self.counters.unknown_id += 1
+        self._warn_once(b, ("id", msg.arbitration_id, data[0]), "%s: reply from unknown "
+                        "motor (id 0x%X, byte 0 0x%02X)", b.name, msg.arbitration_id, data[0])
+        return -1
+
+    def _take(self, b: _Bus, want: NDArray[np.bool_] | None, timeout: float) -> bool:
+        """Read one frame from ``b`` (waiting up to ``timeout``); False when none came."""
+        assert b.bus is not None
+        try:
+            msg = b.bus.recv(timeout=timeout)
+        except (can.CanError, OSError) as exc:
+            self._warn_once(b, "recv", "receive failed on %s: %s", b.name, exc)
+            b.pending = 0
+            return False
+        if msg is None:
+            return False
+        i = self._route(b, msg)
+        if i >= 0 and not self._replied_buf[i]:
+            self._replied_buf[i] = 1
+            if want is None or want[i]:
+                b.pending -= 1
+        return True
 
     def _collect(self, deadline: float, want: NDArray[np.bool_] | None = None) -> None:
-        """Take replies until every motor in ``want`` answered or ``deadline`` passed."""
+        """Take replies until every motor in ``want`` answered or ``deadline`` passed.
+
+        Every bus is waited on at once (``select`` on their descriptors, as on SocketCAN);
+        a bus without a descriptor is read on its own after them.
+        """
+        replied = self._replied
+        waiting: list[_Bus] = []
         for b in self._buses:
-            bus = b.bus
-            if bus is None:
+            if b.bus is None:
                 continue
-            while True:
-                pending = ~self._replied[b.index]
-                if want is not None:
-                    pending &= want[b.index]
-                if not pending.any():
-                    break
-                remaining = deadline - time.perf_counter()
-                if remaining <= 0:
-                    break
-                try:
-                    msg = bus.recv(timeout=remaining)
-                except (can.CanError, OSError) as exc:
-                    self._warn_once(b, "recv", "receive failed on %s: %s", b.name, exc)
-                    break
-                if msg is None:
-                    break
-                self._route(b, msg)
+            missing = ~replied[b.index]
+            if want is not None:
+                missing &= want[b.index]
+            b.pending = int(np.count_nonzero(missing))
+            if b.pending:
+                waiting.append(b)
+        polled = [b for b in waiting if b.fd >= 0]
+        while polled:
+            for b in polled:
+                while b.pending > 0 and self._take(b, want, 0.0):
+                    pass
+            polled = [b for b in polled if b.pending > 0]
+            if not polled:
+                break
+            remaining = deadline - _now()
+            if remaining <= 0:
+                break
+            try:
+                select.select([b.fd for b in polled], [], [], remaining)
+            except (OSError, ValueError):
+                break
+        for b in waiting:
+            if b.fd < 0:
+                while b.pending > 0:
+                    remaining = deadline - _now()
+                    if remaining <= 0 or not self._take(b, want, remaining):
+                        break
         self._drain_all()
 
     def _drain_all(self) -> int:
@@ -241,7 +304,10 @@ class MitCanHardware:
                     break
                 if msg is None:
                     break
-                n += self._route(b, msg) >= 0
+                i = self._route(b, msg)
+                if i >= 0:
+                    self._replied_buf[i] = 1
+                    n += 1
         return n
 
     def _send_special(self, kind: Special, which: NDArray[np.bool_] | None = None) -> None:
@@ -275,7 +341,14 @@ class MitCanHardware:
         self._opened = True
         for b in self._buses:
             interface, bitrate, options = self.spec.bus_settings(b.name)
-            b.bus = open_bus(interface, b.channel, bitrate, options)
+            if isinstance(self.sim, FirmwareProcesses) and b.name in self.sim.processes:
+                b.bus = self.sim.driver_bus(b.name)
+            else:
+                b.bus = open_bus(interface, b.channel, bitrate, options)
+            try:
+                b.fd = int(b.bus.fileno())
+            except (NotImplementedError, OSError, ValueError):
+                b.fd = -1
             drain(b.bus)
 
     def _enable(self) -> None:
@@ -302,6 +375,7 @@ class MitCanHardware:
         self._replied[:] = False
         self._write(self._zero_cmd)
         self._collect(time.perf_counter() + timeout)
+        self._written = False
 
     # ----------------------------------------------------------------- running
     def read(self, time: float) -> None:
@@ -310,6 +384,14 @@ class MitCanHardware:
             return
         late = self._drain_all()
         self.counters.late_replies += late
+        if not self._written:
+            # Nothing was sent since the last read (the first tick, or a stalled loop):
+            # ask again with the commands the motors already hold, so that the state is
+            # fresh before anyone judges its age.
+            self._replied[:] = False
+            self._send_frames()
+            self._collect(_now() + self.spec.start_timeout_ms / 1000.0)
+        self._written = False
         self._decode_fresh(time)
         self.faults.evaluate(time, self.state)
         self.counters.fault_events = self.faults.events
@@ -320,6 +402,7 @@ class MitCanHardware:
             return
         self._replied[:] = False
         self._write(commands)
+        self._written = True
         self._collect(_now() + self._window)
         self.counters.missed_replies += int(self.map.n - np.count_nonzero(self._replied))
 
@@ -330,16 +413,30 @@ class MitCanHardware:
             commands = commands.copy()
             commands[bad] = 0.0  # zero torque: kp = kd = tau = 0
         p, v, kp, kd, t = self.map.commands_to_motor(commands)
-        frames, moved = encode_commands(p, v, kp, kd, t, self.map.ranges, out=self._frames)
+        _, moved = encode_commands(p, v, kp, kd, t, self.map.ranges, out=self._frames)
         self.counters.special_frame_collisions += moved
-        raw = frames.tobytes()
+        self._send_frames()
+
+    def _send_frames(self) -> None:
+        """Send the encoded commands in ``_frames``, one python-can message per motor."""
+        raw = self._frames_view
+        timeout = self._send_timeout
+        sent = 0
         for b in self._buses:
-            if b.bus is None:
+            bus = b.bus
+            if bus is None:
                 continue
-            for i, msg in zip(b.index, b.messages, strict=True):
-                o = 8 * int(i)
+            for i, msg in zip(b.rows, b.messages, strict=True):
+                o = 8 * i
                 msg.data[:] = raw[o:o + 8]
-                self._send(b, msg)
+                try:
+                    bus.send(msg, timeout=timeout)
+                except (can.CanError, OSError, ValueError) as exc:
+                    self.counters.send_errors += 1
+                    self._warn_once(b, "send", "send failed on %s: %s", b.name, exc)
+                    continue
+                sent += 1
+        self.counters.frames_sent += sent
 
     def _decode_fresh(self, time: float) -> None:
         idx = np.flatnonzero(self._fresh)

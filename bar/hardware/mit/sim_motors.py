@@ -1,6 +1,8 @@
-"""Simulated MIT-mode motors on python-can's ``virtual`` interface.
+"""Simulated MIT-mode motors: the firmware of one bus (:class:`SimulatedChannel`).
 
-Each channel gets one thread with its own ``virtual`` bus. It answers every frame
+In a test, each channel gets one thread with its own ``virtual`` bus
+(:class:`SimulatedMotors`); ``bar run`` runs each channel in its own process instead
+(:mod:`~bar.hardware.mit.sim_process`). It answers every frame
 addressed to one of its motors as the firmware does: the special frames enter or exit
 motor mode, set the zero, or (Damiao) clear an error; a command frame is decoded with the
 motor's ranges and latched, but only applied in motor mode; every frame gets a reply in
@@ -79,6 +81,16 @@ class SimulationSpec(BaseModel):
         description="The firmware's CAN watchdog (off by default, as shipped): a motor in "
         "motor mode that hears nothing for this long goes limp (Damiao: state D, "
         "communication lost, and out of motor mode; the others: zero command).",
+    )
+    process: bool = Field(
+        default=True,
+        description="Run each bus's simulated firmware in its own process, talking to the "
+        "driver over a socket pair (the code path of a real bus; what bar run uses). False: "
+        "threads in the driver's process on python-can's virtual bus (unit tests).",
+    )
+    silent_joints: list[str] = Field(
+        default_factory=list,
+        description="Joints whose simulated motor never answers (rehearse a dead motor).",
     )
     trip_temperature_c: float = Field(
         default=100.0, gt=0,
@@ -427,7 +439,11 @@ class SimulatedMotors:
                     channel, mine, [initial.get(m.joint, m.zero_offset) for m in mine], spec
                 )
         self._by_joint = {sm.joint: sm for ch in self.channels.values() for sm in ch.motors}
+        for joint in spec.silent_joints:
+            if joint in self._by_joint:
+                self._by_joint[joint].silent = True
         self.running = False
+        self.placement = "threads in the driver's process (python-can virtual bus)"
 
     def motor(self, joint: str) -> SimulatedMotor:
         """The simulated motor of ``joint``."""

@@ -1,0 +1,405 @@
+"""Simulated motors in their own processes, one per bus, behind a :class:`SocketPairBus`.
+
+The control loop's time is its own: the simulated firmware of each bus runs in a child
+process (``python -m bar.hardware.mit._firmware``) and talks to the driver over a
+:mod:`~bar.hardware.mit.socket_bus` pair, so the driver sends and receives through a
+kernel socket as it does on SocketCAN. A second socket pair carries control requests
+(tests and ``bar`` users make a motor fall silent, overheat or report an error, and read
+its state) as pickled tuples, one per datagram.
+
+A firmware process never outlives the driver: it asks the kernel for SIGKILL when its
+parent dies (``PR_SET_PDEATHSIG``), and it exits when either socket reaches end of file.
+It runs at normal scheduling and, when the loop is pinned to some CPUs and others exist,
+on the others (:attr:`FirmwareProcesses.placement` says where).
+
+:class:`FirmwareProcesses` has the interface of
+:class:`~bar.hardware.mit.sim_motors.SimulatedMotors` (``motor(joint)``, ``motors``,
+``enabled()``, ``start``, ``stop``), plus :meth:`FirmwareProcesses.driver_bus` and
+:meth:`FirmwareProcesses.kill` (a motor process dying mid-run).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import ctypes.util
+import os
+import pickle
+import select
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import can
+
+from bar.errors import HardwareError
+from bar.hardware.mit.mapping import Motor
+from bar.hardware.mit.sim_motors import SimulatedChannel, SimulationSpec
+from bar.hardware.mit.socket_bus import SocketPairBus, bus_pair
+
+READY_TIMEOUT_S = 60.0
+"""How long a firmware process may take to import and answer (a loaded machine)."""
+_CTL_MAX = 1 << 16
+_PR_SET_PDEATHSIG = 1
+_SETTERS = frozenset({"silent", "overheat", "set_error"})
+
+
+# ============================================================================== parent
+class RemoteMotor:
+    """One motor of a firmware process, with :class:`SimulatedMotor`'s interface."""
+
+    def __init__(self, proc: FirmwareProcess, row: int, motor: Motor) -> None:
+        self._proc = proc
+        self._row = row
+        self.motor = motor
+
+    @property
+    def joint(self) -> str:
+        """The joint this motor drives."""
+        return self.motor.joint
+
+    def _get(self, key: str) -> Any:
+        return self._proc.request("get", self._row)[key]
+
+    @property
+    def silent(self) -> bool:
+        """When True the motor neither answers nor acts on frames (unplugged, or dead)."""
+        return bool(self._get("silent"))
+
+    @silent.setter
+    def silent(self, value: bool) -> None:
+        self._proc.request("silent", self._row, bool(value))
+
+    @property
+    def enabled(self) -> bool:
+        """Whether the motor is in motor mode."""
+        return bool(self._get("enabled"))
+
+    @property
+    def position(self) -> float:
+        """Encoder position as the motor reports it (motor space, rad)."""
+        return float(self._get("position"))
+
+    @property
+    def velocity(self) -> float:
+        """rad/s, motor space."""
+        return float(self._get("velocity"))
+
+    @property
+    def torque(self) -> float:
+        """The torque applied in the last step, N m."""
+        return float(self._get("torque"))
+
+    @property
+    def temperature(self) -> float:
+        """Rotor (motor) temperature, °C."""
+        return float(self._get("temperature"))
+
+    @property
+    def error(self) -> int:
+        """The error code it reports, 0 if none."""
+        return int(self._get("error"))
+
+    @property
+    def last_command(self) -> tuple[float, float, float, float, float]:
+        """The latched command: position, velocity, kp, kd, torque (motor space)."""
+        return tuple(self._get("last_command"))  # type: ignore[return-value]
+
+    @property
+    def zero_sets(self) -> int:
+        """How many set-zero frames this motor obeyed."""
+        return int(self._get("zero_sets"))
+
+    def overheat(self, temperature_c: float) -> None:
+        """Hold the motor at ``temperature_c`` (the firmware trips at its trip temperature)."""
+        self._proc.request("overheat", self._row, float(temperature_c))
+
+    def set_error(self, code: int) -> None:
+        """Report error ``code`` and leave motor mode (ValueError for a code the form lacks)."""
+        self._proc.request("set_error", self._row, int(code))
+
+
+class FirmwareProcess:
+    """The simulated firmware of one bus, in a child process."""
+
+    def __init__(self, bus: str, motors: Sequence[Motor], initial: Sequence[float],
+                 spec: SimulationSpec) -> None:
+        self.bus = bus
+        self.motor_list = list(motors)
+        self.initial = list(initial)
+        self.spec = spec
+        self.motors = [RemoteMotor(self, i, m) for i, m in enumerate(motors)]
+        self.proc: subprocess.Popen[bytes] | None = None
+        self.info: dict[str, Any] = {}
+        self._ctl: socket.socket | None = None
+        self._driver_end: socket.socket | None = None
+        self._queued: list[tuple[Any, ...]] = []
+
+    def spawn(self, avoid_cpus: set[int]) -> None:
+        """Start the child (it is told its motors; :meth:`wait_ready` waits for it)."""
+        driver_end, firmware_end = bus_pair(self.bus)
+        ctl, ctl_child = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+        root = str(Path(__file__).resolve().parents[3])
+        env = dict(os.environ)
+        env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH")
+                                    else "")
+        fds = (firmware_end.fileno(), ctl_child.fileno())
+        try:
+            self.proc = subprocess.Popen(
+                [sys.executable, "-m", "bar.hardware.mit._firmware", str(fds[0]), str(fds[1])],
+                pass_fds=fds, stdin=subprocess.DEVNULL, env=env, cwd=root,
+            )
+        finally:
+            firmware_end.close()
+            ctl_child.close()
+        self._ctl, self._driver_end = ctl, driver_end
+        silent = [i for i, m in enumerate(self.motor_list) if m.joint in self.spec.silent_joints]
+        ctl.sendall(pickle.dumps(("setup", self.bus, self.motor_list, self.initial, self.spec,
+                                  silent, sorted(avoid_cpus))))
+
+    def wait_ready(self) -> None:
+        """Wait for the child's ready answer (or raise :class:`HardwareError`)."""
+        self.info = self._answer(READY_TIMEOUT_S, "start")
+        queued, self._queued = self._queued, []
+        for request in queued:
+            self.request(*request)
+
+    def driver_bus(self) -> SocketPairBus:
+        """The driver's end of the bus (once)."""
+        if self._driver_end is None:
+            raise HardwareError(f"simulated motors on {self.bus}: bus already taken")
+        sock, self._driver_end = self._driver_end, None
+        return SocketPairBus(self.bus, sock)
+
+    def request(self, op: str, *args: Any) -> Any:
+        """One control request; its answer (ValueError from the child is raised here)."""
+        if self._ctl is None:
+            if op in _SETTERS and self.proc is None:  # before start: done once it runs
+                self._queued.append((op, *args))
+                return None
+            raise HardwareError(f"simulated motors on {self.bus} are not running")
+        self._ctl.sendall(pickle.dumps((op, *args)))
+        return self._answer(10.0, op)
+
+    def _answer(self, timeout: float, what: str) -> Any:
+        assert self._ctl is not None
+        ready, _, _ = select.select([self._ctl], [], [], timeout)
+        data = self._ctl.recv(_CTL_MAX) if ready else b""
+        if not data:
+            code = None if self.proc is None else self.proc.poll()
+            raise HardwareError(f"simulated motors on {self.bus}: no answer to {what} "
+                                f"(process {'exited ' + str(code) if code is not None else 'silent'})")
+        kind, value = pickle.loads(data)
+        if kind == "value_error":
+            raise ValueError(value)
+        return value
+
+    @property
+    def alive(self) -> bool:
+        """Whether the child is running."""
+        return self.proc is not None and self.proc.poll() is None
+
+    def kill(self) -> None:
+        """SIGKILL the child, as a motor that loses power does."""
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait(timeout=10)
+
+    def stop(self) -> None:
+        """Close the control socket (the child exits on end of file) and reap it."""
+        for s in (self._ctl, self._driver_end):
+            if s is not None:
+                s.close()
+        self._ctl = self._driver_end = None
+        if self.proc is not None:
+            try:
+                self.proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(timeout=5)
+            self.proc = None
+
+
+class FirmwareProcesses:
+    """Every simulated motor of a robot, one :class:`FirmwareProcess` per bus."""
+
+    def __init__(self, motors: Sequence[Motor], buses: Sequence[str],
+                 spec: SimulationSpec | None = None,
+                 initial: Mapping[str, float] | None = None) -> None:
+        spec = spec or SimulationSpec()
+        initial = initial or {}
+        self.spec = spec
+        self.processes: dict[str, FirmwareProcess] = {}
+        for bus in buses:
+            mine = [m for m in motors if m.bus == bus]
+            if mine:
+                self.processes[bus] = FirmwareProcess(
+                    bus, mine, [initial.get(m.joint, m.zero_offset) for m in mine], spec)
+        self._by_joint = {rm.joint: rm for p in self.processes.values() for rm in p.motors}
+        self.running = False
+        self.placement = ""
+        """Where the firmware processes run (CPUs, scheduling), once started."""
+
+    def motor(self, joint: str) -> RemoteMotor:
+        """The simulated motor of ``joint``."""
+        try:
+            return self._by_joint[joint]
+        except KeyError:
+            raise KeyError(f"no simulated motor drives {joint!r}; known: "
+                           f"{sorted(self._by_joint)}") from None
+
+    @property
+    def motors(self) -> list[RemoteMotor]:
+        """Every simulated motor."""
+        return list(self._by_joint.values())
+
+    def enabled(self) -> list[str]:
+        """Joints whose motor is in motor mode (processes that died count as none)."""
+        out: list[str] = []
+        for p in self.processes.values():
+            if p.alive and p._ctl is not None:
+                states = p.request("all")
+                out += [m.joint for m, on in zip(p.motor_list, states, strict=True) if on]
+        return out
+
+    def start(self) -> None:
+        """Spawn every process (in parallel) and wait until each answers."""
+        cpus = set(os.sched_getaffinity(0))
+        every = set(range(os.cpu_count() or 1))
+        avoid = cpus if cpus != every and every - cpus else set()
+        try:
+            for p in self.processes.values():
+                p.spawn(avoid)
+            for p in self.processes.values():
+                p.wait_ready()
+        except BaseException:
+            self.stop()
+            raise
+        self.running = True
+        where = sorted({c for p in self.processes.values() for c in p.info.get("cpus", [])})
+        self.placement = (f"{len(self.processes)} firmware processes on CPU "
+                          f"{','.join(map(str, where))}"
+                          + (f", away from the loop's CPU {','.join(map(str, sorted(avoid)))}"
+                             if avoid else " (the loop is not pinned: shared CPUs)"))
+
+    def driver_bus(self, bus: str) -> SocketPairBus:
+        """The driver's end of ``bus``."""
+        return self.processes[bus].driver_bus()
+
+    def kill(self, bus: str) -> None:
+        """SIGKILL the firmware process of ``bus`` (its motors fall silent at once)."""
+        self.processes[bus].kill()
+
+    def stop(self) -> None:
+        """Stop every process (idempotent)."""
+        for p in self.processes.values():
+            p.stop()
+        self.running = False
+
+
+# =============================================================================== child
+def _die_with_parent() -> None:
+    name = ctypes.util.find_library("c")
+    if name:
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(name, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL),
+                                                    0, 0, 0)
+
+
+def _place(avoid: list[int]) -> dict[str, Any]:
+    """Normal scheduling; the CPUs the loop does not use. Returns what took effect."""
+    with contextlib.suppress(AttributeError, OSError):
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    every = set(range(os.cpu_count() or 1))
+    want = (every - set(avoid)) or every
+    with contextlib.suppress(AttributeError, OSError):
+        os.sched_setaffinity(0, want)
+    return {"pid": os.getpid(), "cpus": sorted(os.sched_getaffinity(0)),
+            "scheduler": "SCHED_OTHER" if os.sched_getscheduler(0) == os.SCHED_OTHER
+            else str(os.sched_getscheduler(0))}
+
+
+def _state(ch: SimulatedChannel, row: int) -> dict[str, Any]:
+    return {"silent": ch.motors[row].silent, "enabled": bool(ch.enabled[row]),
+            "position": float(ch.q[row] - ch.zero[row]), "velocity": float(ch.dq[row]),
+            "torque": float(ch.tau[row]), "temperature": float(ch.temperature[row]),
+            "error": int(ch.error[row]), "last_command": ch.motors[row].last_command,
+            "zero_sets": int(ch.zero_sets[row])}
+
+
+def _control(ch: SimulatedChannel, request: tuple[Any, ...]) -> Any:
+    op, *args = request
+    if op == "all":
+        return [bool(e) for e in ch.enabled]
+    row = int(args[0])
+    if op == "get":
+        return _state(ch, row)
+    if op == "silent":
+        ch.motors[row].silent = bool(args[1])
+    elif op == "overheat":
+        ch.motors[row].overheat(float(args[1]))
+    elif op == "set_error":
+        ch.motors[row].set_error(int(args[1]))
+    else:
+        raise ValueError(f"unknown request {op!r}")
+    return None
+
+
+def serve(bus_fd: int, ctl_fd: int) -> int:
+    """The child's main loop: answer frames and control requests until either closes."""
+    _die_with_parent()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the driver's: it stops us
+    ctl = socket.socket(fileno=ctl_fd)
+    bus_sock = socket.socket(fileno=bus_fd)
+    kind, channel, motors, initial, spec, silent, avoid = pickle.loads(ctl.recv(_CTL_MAX))
+    assert kind == "setup"
+    info = _place(avoid)
+    ch = SimulatedChannel(channel, motors, initial, spec)
+    for row in silent:
+        ch.motors[row].silent = True
+    bus = SocketPairBus(channel, bus_sock)
+    ctl.sendall(pickle.dumps(("ok", info)))
+    poll = select.poll()
+    poll.register(bus_fd, select.POLLIN)
+    poll.register(ctl_fd, select.POLLIN)
+    ch._last = time.perf_counter()
+    try:
+        while True:
+            events = poll.poll(50)
+            batch: list[can.Message] = []
+            for fd, _ in events:
+                if fd == ctl_fd:
+                    data = ctl.recv(_CTL_MAX)
+                    if not data:
+                        return 0
+                    try:  # one thread here: the motor methods take the channel's lock
+                        answer = ("ok", _control(ch, pickle.loads(data)))
+                    except ValueError as exc:
+                        answer = ("value_error", str(exc))
+                    ctl.sendall(pickle.dumps(answer))
+                elif fd == bus_fd:
+                    msg = bus.recv(0.0)
+                    while msg is not None:
+                        batch.append(msg)
+                        msg = bus.recv(0.0)
+            with ch.lock:
+                ch.advance(time.perf_counter())
+                replies = ch.handle(batch) if batch else []
+            for reply in replies:
+                bus.send(reply)
+    except (can.CanError, OSError, BrokenPipeError):
+        return 0  # the driver is gone
+    finally:
+        with contextlib.suppress(Exception):
+            bus.shutdown()
+
+
+def main(argv: list[str]) -> int:
+    """``python -m bar.hardware.mit._firmware BUS_FD CONTROL_FD``."""
+    return serve(int(argv[0]), int(argv[1]))
+
