@@ -262,7 +262,9 @@ class SimulatedChannel:
                 if msg is not None:
                     batch.append(msg)
             with self.lock:
-                self.advance(time.perf_counter())
+                now = time.perf_counter()
+                self.hear(batch, now)
+                self.advance(now)
                 replies = self.handle(batch) if batch else []
             for reply in replies:
                 try:
@@ -295,6 +297,20 @@ class SimulatedChannel:
             if stick:  # dry friction slows, and never reverses, the motion
                 np.copysign(np.maximum(np.abs(self.dq) - stick, 0.0), self.dq, out=self.dq)
             self.q += self.dq * h
+
+    def hear(self, batch: Sequence[can.Message], now: float) -> None:
+        """Note when each motor last heard a frame, before its watchdog looks.
+
+        Real firmware hears a frame the moment it arrives; a simulated one may only run
+        later (its process was not scheduled), and its watchdog must not take the delay
+        for the master's silence.
+        """
+        if self._timeout is None:
+            return
+        for msg in batch:
+            row = self.row_of.get(msg.arbitration_id)
+            if row is not None and not self.motors[row].silent:
+                self._heard[row] = now
 
     def _watchdog(self, now: float) -> None:
         assert self._timeout is not None

@@ -42,6 +42,8 @@ from bar.hardware.mit.mapping import Motor
 from bar.hardware.mit.sim_motors import SimulatedChannel, SimulationSpec
 from bar.hardware.mit.socket_bus import SocketPairBus, bus_pair
 
+FIRMWARE_PRIORITY_BELOW = 10
+"""SCHED_FIFO priority of the firmware processes below the loop's, when it has one."""
 READY_TIMEOUT_S = 60.0
 """How long a firmware process may take to import and answer (a loaded machine)."""
 _CTL_MAX = 1 << 16
@@ -125,7 +127,7 @@ class RemoteMotor:
 
 
 class FirmwareProcess:
-    """The simulated firmware of one bus, in a child process."""
+    """The simulated firmware of one bus: a child of the launcher process."""
 
     def __init__(self, bus: str, motors: Sequence[Motor], initial: Sequence[float],
                  spec: SimulationSpec) -> None:
@@ -134,37 +136,36 @@ class FirmwareProcess:
         self.initial = list(initial)
         self.spec = spec
         self.motors = [RemoteMotor(self, i, m) for i, m in enumerate(motors)]
-        self.proc: subprocess.Popen[bytes] | None = None
         self.info: dict[str, Any] = {}
+        self.started = False
+        self.dead = False
         self._ctl: socket.socket | None = None
         self._driver_end: socket.socket | None = None
         self._queued: list[tuple[Any, ...]] = []
+        self._child_fds: tuple[socket.socket, socket.socket] | None = None
 
-    def spawn(self, avoid_cpus: set[int]) -> None:
-        """Start the child (it is told its motors; :meth:`wait_ready` waits for it)."""
-        driver_end, firmware_end = bus_pair(self.bus)
-        ctl, ctl_child = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
-        root = str(Path(__file__).resolve().parents[3])
-        env = dict(os.environ)
-        env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH")
-                                    else "")
-        fds = (firmware_end.fileno(), ctl_child.fileno())
-        try:
-            self.proc = subprocess.Popen(
-                [sys.executable, "-m", "bar.hardware.mit._firmware", str(fds[0]), str(fds[1])],
-                pass_fds=fds, stdin=subprocess.DEVNULL, env=env, cwd=root,
-            )
-        finally:
-            firmware_end.close()
-            ctl_child.close()
-        self._ctl, self._driver_end = ctl, driver_end
+    def prepare(self) -> tuple[int, int]:
+        """Make the bus and control socket pairs; the child's two descriptors."""
+        self._driver_end, firmware_end = bus_pair(self.bus)
+        self._ctl, ctl_child = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+        self._child_fds = (firmware_end, ctl_child)
+        return firmware_end.fileno(), ctl_child.fileno()
+
+    def setup(self, placement: dict[str, Any]) -> None:
+        """Close the child's ends here and tell the child its motors."""
+        if self._child_fds is not None:
+            for sock in self._child_fds:
+                sock.close()
+            self._child_fds = None
+        assert self._ctl is not None
         silent = [i for i, m in enumerate(self.motor_list) if m.joint in self.spec.silent_joints]
-        ctl.sendall(pickle.dumps(("setup", self.bus, self.motor_list, self.initial, self.spec,
-                                  silent, sorted(avoid_cpus))))
+        self._ctl.sendall(pickle.dumps(("setup", self.bus, self.motor_list, self.initial,
+                                        self.spec, silent, placement)))
 
     def wait_ready(self) -> None:
         """Wait for the child's ready answer (or raise :class:`HardwareError`)."""
         self.info = self._answer(READY_TIMEOUT_S, "start")
+        self.started = True
         queued, self._queued = self._queued, []
         for request in queued:
             self.request(*request)
@@ -178,10 +179,11 @@ class FirmwareProcess:
 
     def request(self, op: str, *args: Any) -> Any:
         """One control request; its answer (ValueError from the child is raised here)."""
-        if self._ctl is None:
-            if op in _SETTERS and self.proc is None:  # before start: done once it runs
+        if not self.started:
+            if op in _SETTERS and self._ctl is None:  # before start: done once it runs
                 self._queued.append((op, *args))
                 return None
+        if self._ctl is None or self.dead:
             raise HardwareError(f"simulated motors on {self.bus} are not running")
         self._ctl.sendall(pickle.dumps((op, *args)))
         return self._answer(10.0, op)
@@ -191,9 +193,9 @@ class FirmwareProcess:
         ready, _, _ = select.select([self._ctl], [], [], timeout)
         data = self._ctl.recv(_CTL_MAX) if ready else b""
         if not data:
-            code = None if self.proc is None else self.proc.poll()
+            self.dead = bool(ready)
             raise HardwareError(f"simulated motors on {self.bus}: no answer to {what} "
-                                f"(process {'exited ' + str(code) if code is not None else 'silent'})")
+                                f"({'the process is gone' if ready else 'timed out'})")
         kind, value = pickle.loads(data)
         if kind == "value_error":
             raise ValueError(value)
@@ -202,31 +204,35 @@ class FirmwareProcess:
     @property
     def alive(self) -> bool:
         """Whether the child is running."""
-        return self.proc is not None and self.proc.poll() is None
+        return self.started and not self.dead and self._ctl is not None
 
     def kill(self) -> None:
-        """SIGKILL the child, as a motor that loses power does."""
-        if self.proc is not None and self.proc.poll() is None:
-            self.proc.kill()
-            self.proc.wait(timeout=10)
+        """SIGKILL the child, as a motor that loses power does; return once it is gone."""
+        pid = self.info.get("pid")
+        if not self.alive or not pid:
+            return
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, signal.SIGKILL)
+        assert self._ctl is not None
+        select.select([self._ctl], [], [], 10.0)  # end of file once the kernel closed it
+        self.dead = True
 
     def stop(self) -> None:
-        """Close the control socket (the child exits on end of file) and reap it."""
-        for s in (self._ctl, self._driver_end):
-            if s is not None:
-                s.close()
+        """Close the sockets (the child exits on end of file)."""
+        for sock in (self._ctl, self._driver_end, *(self._child_fds or ())):
+            if sock is not None:
+                sock.close()
         self._ctl = self._driver_end = None
-        if self.proc is not None:
-            try:
-                self.proc.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait(timeout=5)
-            self.proc = None
+        self._child_fds = None
+        self.started = False
 
 
 class FirmwareProcesses:
-    """Every simulated motor of a robot, one :class:`FirmwareProcess` per bus."""
+    """Every simulated motor of a robot, one :class:`FirmwareProcess` per bus.
+
+    One launcher process is started (``python -m bar.hardware.mit._firmware``); it imports
+    once and forks a child per bus, so start-up costs one interpreter, not one per bus.
+    """
 
     def __init__(self, motors: Sequence[Motor], buses: Sequence[str],
                  spec: SimulationSpec | None = None,
@@ -241,6 +247,7 @@ class FirmwareProcesses:
                 self.processes[bus] = FirmwareProcess(
                     bus, mine, [initial.get(m.joint, m.zero_offset) for m in mine], spec)
         self._by_joint = {rm.joint: rm for p in self.processes.values() for rm in p.motors}
+        self.launcher: subprocess.Popen[bytes] | None = None
         self.running = False
         self.placement = ""
         """Where the firmware processes run (CPUs, scheduling), once started."""
@@ -258,23 +265,35 @@ class FirmwareProcesses:
         """Every simulated motor."""
         return list(self._by_joint.values())
 
+    @property
+    def pids(self) -> dict[str, int]:
+        """Bus → pid of its firmware process."""
+        return {b: int(p.info["pid"]) for b, p in self.processes.items() if p.info}
+
     def enabled(self) -> list[str]:
         """Joints whose motor is in motor mode (processes that died count as none)."""
         out: list[str] = []
         for p in self.processes.values():
-            if p.alive and p._ctl is not None:
+            if p.alive:
                 states = p.request("all")
                 out += [m.joint for m, on in zip(p.motor_list, states, strict=True) if on]
         return out
 
     def start(self) -> None:
-        """Spawn every process (in parallel) and wait until each answers."""
-        cpus = set(os.sched_getaffinity(0))
-        every = set(range(os.cpu_count() or 1))
-        avoid = cpus if cpus != every and every - cpus else set()
+        """Start the launcher, tell each child its motors, wait until each answers."""
+        placement = _placement_for_children()
         try:
+            fds = [fd for p in self.processes.values() for fd in p.prepare()]
+            root = str(Path(__file__).resolve().parents[2].parent)
+            env = dict(os.environ)
+            env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"]
+                                        if env.get("PYTHONPATH") else "")
+            self.launcher = subprocess.Popen(
+                [sys.executable, "-m", "bar.hardware.mit._firmware", *map(str, fds)],
+                pass_fds=fds, stdin=subprocess.DEVNULL, env=env,
+            )
             for p in self.processes.values():
-                p.spawn(avoid)
+                p.setup(placement)
             for p in self.processes.values():
                 p.wait_ready()
         except BaseException:
@@ -282,10 +301,12 @@ class FirmwareProcesses:
             raise
         self.running = True
         where = sorted({c for p in self.processes.values() for c in p.info.get("cpus", [])})
+        sched = sorted({str(p.info.get("scheduler")) for p in self.processes.values()})
+        avoid = placement["avoid_cpus"]
         self.placement = (f"{len(self.processes)} firmware processes on CPU "
-                          f"{','.join(map(str, where))}"
-                          + (f", away from the loop's CPU {','.join(map(str, sorted(avoid)))}"
-                             if avoid else " (the loop is not pinned: shared CPUs)"))
+                          f"{','.join(map(str, where))} ({', '.join(sched)})"
+                          + (f", away from the loop's CPU {','.join(map(str, avoid))}"
+                             if avoid else "; the loop is not pinned: CPUs shared"))
 
     def driver_bus(self, bus: str) -> SocketPairBus:
         """The driver's end of ``bus``."""
@@ -296,10 +317,29 @@ class FirmwareProcesses:
         self.processes[bus].kill()
 
     def stop(self) -> None:
-        """Stop every process (idempotent)."""
+        """Stop every process and the launcher (idempotent)."""
         for p in self.processes.values():
             p.stop()
+        if self.launcher is not None:
+            try:
+                self.launcher.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self.launcher.kill()
+                self.launcher.wait(timeout=5)
+            self.launcher = None
         self.running = False
+
+
+def _placement_for_children() -> dict[str, Any]:
+    """Where children should run: off the loop's CPUs; real time just below the loop's."""
+    cpus = set(os.sched_getaffinity(0))
+    every = set(range(os.cpu_count() or 1))
+    avoid = sorted(cpus) if cpus != every and every - cpus else []
+    priority = 0
+    with contextlib.suppress(AttributeError, OSError):
+        if os.sched_getscheduler(0) == os.SCHED_FIFO:
+            priority = max(1, os.sched_getparam(0).sched_priority - FIRMWARE_PRIORITY_BELOW)
+    return {"avoid_cpus": avoid, "fifo_priority": priority}
 
 
 # =============================================================================== child
@@ -311,17 +351,29 @@ def _die_with_parent() -> None:
                                                     0, 0, 0)
 
 
-def _place(avoid: list[int]) -> dict[str, Any]:
-    """Normal scheduling; the CPUs the loop does not use. Returns what took effect."""
-    with contextlib.suppress(AttributeError, OSError):
-        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+def _place(placement: dict[str, Any]) -> dict[str, Any]:
+    """Scheduling and CPUs as the parent asked; returns what took effect.
+
+    Simulated firmware stands for separate devices that answer within microseconds: when
+    the loop runs SCHED_FIFO, they do too, just below it, on the CPUs the loop leaves.
+    """
+    priority = int(placement.get("fifo_priority", 0))
+    try:
+        if priority > 0:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        else:
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    except (AttributeError, OSError):
+        with contextlib.suppress(AttributeError, OSError):
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
     every = set(range(os.cpu_count() or 1))
-    want = (every - set(avoid)) or every
+    want = (every - set(placement.get("avoid_cpus", []))) or every
     with contextlib.suppress(AttributeError, OSError):
         os.sched_setaffinity(0, want)
-    return {"pid": os.getpid(), "cpus": sorted(os.sched_getaffinity(0)),
-            "scheduler": "SCHED_OTHER" if os.sched_getscheduler(0) == os.SCHED_OTHER
-            else str(os.sched_getscheduler(0))}
+    policy = os.sched_getscheduler(0)
+    sched = (f"SCHED_FIFO {os.sched_getparam(0).sched_priority}" if policy == os.SCHED_FIFO
+             else "SCHED_OTHER")
+    return {"pid": os.getpid(), "cpus": sorted(os.sched_getaffinity(0)), "scheduler": sched}
 
 
 def _state(ch: SimulatedChannel, row: int) -> dict[str, Any]:
@@ -352,13 +404,16 @@ def _control(ch: SimulatedChannel, request: tuple[Any, ...]) -> Any:
 
 def serve(bus_fd: int, ctl_fd: int) -> int:
     """The child's main loop: answer frames and control requests until either closes."""
-    _die_with_parent()
+    _die_with_parent()  # the launcher's death (which follows the driver's) kills us
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the driver's: it stops us
     ctl = socket.socket(fileno=ctl_fd)
     bus_sock = socket.socket(fileno=bus_fd)
-    kind, channel, motors, initial, spec, silent, avoid = pickle.loads(ctl.recv(_CTL_MAX))
+    data = ctl.recv(_CTL_MAX)
+    if not data:
+        return 0
+    kind, channel, motors, initial, spec, silent, placement = pickle.loads(data)
     assert kind == "setup"
-    info = _place(avoid)
+    info = _place(placement)
     ch = SimulatedChannel(channel, motors, initial, spec)
     for row in silent:
         ch.motors[row].silent = True
@@ -388,7 +443,9 @@ def serve(bus_fd: int, ctl_fd: int) -> int:
                         batch.append(msg)
                         msg = bus.recv(0.0)
             with ch.lock:
-                ch.advance(time.perf_counter())
+                now = time.perf_counter()
+                ch.hear(batch, now)
+                ch.advance(now)
                 replies = ch.handle(batch) if batch else []
             for reply in replies:
                 bus.send(reply)
@@ -400,6 +457,31 @@ def serve(bus_fd: int, ctl_fd: int) -> int:
 
 
 def main(argv: list[str]) -> int:
-    """``python -m bar.hardware.mit._firmware BUS_FD CONTROL_FD``."""
-    return serve(int(argv[0]), int(argv[1]))
+    """``python -m bar.hardware.mit._firmware BUS_FD CTL_FD [BUS_FD CTL_FD ...]``.
 
+    The launcher forks one child per pair; each serves its bus. The launcher exits once
+    every child has.
+    """
+    _die_with_parent()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    fds = [int(a) for a in argv]
+    pairs = list(zip(fds[::2], fds[1::2], strict=True))
+    children: list[int] = []
+    for bus_fd, ctl_fd in pairs:
+        pid = os.fork()
+        if pid == 0:
+            for fd in fds:
+                if fd not in (bus_fd, ctl_fd):
+                    os.close(fd)
+            code = 1
+            try:
+                code = serve(bus_fd, ctl_fd)
+            finally:
+                os._exit(code)
+        children.append(pid)
+    for fd in fds:
+        os.close(fd)
+    for pid in children:
+        with contextlib.suppress(ChildProcessError):
+            os.waitpid(pid, 0)
+    return 0
