@@ -1,7 +1,8 @@
 """A stack on the wall clock: the control loop paced by a :class:`~bar.runtime.pacer.Pacer`.
 
 :class:`WallClockRun` ticks a started :class:`~bar.runtime.loop.ControlLoop` until the
-operator quits, ``duration`` seconds of control time have passed, or Ctrl-C; after every
+operator quits, ``duration`` seconds have passed since the loop started ticking (hardware
+start-up, e.g. motors entering motor mode, is not counted), or Ctrl-C; after every
 tick it calls ``after_tick`` (``bar run`` prints transitions there, outside the tick) and
 once a second publishes :class:`~bar.runtime.diagnostics.DiagnosticArray` on
 ``/diagnostics``. Garbage collection is paused for the whole run (:func:`gc_paused`).
@@ -63,6 +64,7 @@ class WallClockRun:
         next_diagnostics = clock.now() + self.diagnostics_period
         reason = "duration"
         self.diagnostics(clock.now())  # warm up (numpy's first percentile is slow)
+        end = None if self.duration is None else clock.now() + self.duration
         self._overruns_seen = 0
         with gc_paused():
             pacer.start()
@@ -72,7 +74,7 @@ class WallClockRun:
                         reason = "quit"
                         break
                     t = clock.now()
-                    if self.duration is not None and t >= self.duration:
+                    if end is not None and t >= end:
                         break
                     loop.tick()
                     if self.after_tick is not None:
