@@ -1,20 +1,28 @@
-"""Benchmark: the MIT codec's throughput, and a 500 Hz ``bar run`` on 12 simulated motors.
+"""Benchmark: the MIT codec, the driver's own cost per tick, and a 500 Hz ``bar run``.
 
 1. **Codec**: frames encoded and decoded per second by bar's vectorized codec, for a
-   tick's worth of motors (12 per call) and for large batches, against a baseline measured
-   in the same run: the usual per-motor pure-Python packing (one motor at a time, float
-   math then shifts, as most MIT-mode libraries do it; decoding Damiao replies with their
-   state and temperatures). Both encode the same commands; the bench checks they agree to
-   one count (the baseline uses float64, the firmware and bar float32).
-2. **bar run**: a 12-joint robot (bar_lite's legs, from ``configs/bar_lite_can.yaml``) on
-   two virtual buses of six simulated motors, run by ``bar run`` as a user runs it, for
-   ``--seconds`` (default 20) through damp → load → standby → locomotion → damp. Printed:
-   achieved rate, period jitter p50/p99/max, tick work, overruns, and the CAN traffic per
-   bus against what a 1 Mbit/s bus carries (about 8,000 standard 8-byte frames a second).
+   tick's worth of motors and for large batches, against a baseline measured in the same
+   run: the usual per-motor pure-Python packing (one motor at a time, float math then
+   shifts, as most MIT-mode libraries do it; decoding Damiao replies with their state and
+   temperatures). Both encode the same commands; the bench checks they agree to one count.
+2. **Driver per tick**: the ``mit_can`` driver on 12 (bar_lite's legs, two buses of six)
+   and 23 motors (``configs/bar_lite_can.yaml``, four buses), the simulated firmware in
+   its own processes behind socket-pair buses. Measured: the CPU time of the driver's
+   thread for one ``read`` + ``write`` (``time.thread_time``: the firmware's processes and
+   the time spent blocked waiting for replies are not in it), against a baseline measured
+   in the same run on the same buses and firmware: bare python-can sending the same
+   encoded frames and receiving the same replies (``bus.send`` per frame, ``bus.recv``
+   until every reply came). The ratio is the driver's cost over python-can's own.
+3. **bar run**: ``--motors`` 12 or 23 (default 23) simulated motors, run by ``bar run`` as
+   a user runs it, for ``--seconds`` through damp → load → standby → locomotion → damp,
+   with ``--summary``. Printed: achieved rate, period jitter, tick work, overruns, motor
+   faults, the host tuning that took effect, and the CAN traffic per bus against what a
+   1 Mbit/s bus carries (about 8,000 standard 8-byte frames a second).
 
-Nothing is asserted: figures are printed. Run from the repository root::
+Nothing is asserted: figures are printed, with the load average (the machine may be
+shared). Run from the repository root::
 
-    python bench/can_bus.py [--seconds 20] [--no-run]
+    python bench/can_bus.py [--motors 23] [--seconds 20] [--ticks 3000] [--no-run]
 """
 
 from __future__ import annotations
@@ -28,14 +36,16 @@ if sys.path and Path(sys.path[0] or ".").resolve() == Path(__file__).resolve().p
     sys.path.pop(0)
 
 import argparse
+import json
+import logging
 import os
 import platform
-import re
 import statistics
 import subprocess
 import tempfile
 import time
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from ruamel.yaml import YAML
@@ -48,7 +58,10 @@ from bar.hardware.mit.codec import (
     encode_commands,
     encode_replies,
 )
+from bar.hardware.mit.driver import MitCanHardware
 from bar.hardware.mit.spec import BITS_PER_FRAME
+from bar.runtime.stack import make_hardware
+from bar.validation import validate_path
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "bar_lite_can.yaml"
@@ -173,49 +186,160 @@ def legs_config(folder: Path) -> Path:
     return path
 
 
-def bench_run(seconds: float) -> None:
+def config_for(motors: int, folder: Path) -> Path:
+    """The robot file with ``motors`` motors (12: the legs; 23: the whole robot)."""
+    return legs_config(folder) if motors == LEGS else CONFIG
+
+
+# --------------------------------------------------------------------- driver per tick
+def _percentile(a: list[float], q: float) -> float:
+    s = sorted(a)
+    return s[round(q * (len(s) - 1))] if s else 0.0
+
+
+def _driver(config: Path) -> MitCanHardware:
+    report = validate_path(config)
+    assert report.loaded is not None, report.problems
+    hw = make_hardware(report.loaded)
+    assert isinstance(hw, MitCanHardware)
+    return hw
+
+
+def bench_driver_tick(motors: int, ticks: int, folder: Path) -> str:
+    """One row: the driver's CPU µs per tick and bare python-can's, same buses, same run."""
+    hw = _driver(config_for(motors, folder))
+    hw.start()
+    try:
+        n = hw.map.n
+        cmd = np.zeros((n, 5))
+        cmd[:, 3] = 5.0  # a soft hold: a realistic command, kp 5, kd 0.5
+        cmd[:, 4] = 0.5
+        period = 0.002
+        driver_us: list[float] = []
+        t0 = time.perf_counter()
+        for k in range(ticks):
+            t = time.perf_counter() - t0
+            c0 = time.thread_time_ns()
+            hw.read(t)
+            hw.write(cmd, t)
+            driver_us.append((time.thread_time_ns() - c0) / 1000.0)
+            _sleep_until(t0 + (k + 1) * period)
+        buses = [(b.bus, b.messages) for b in hw._buses if b.bus is not None]
+        window = hw.spec.reply_window_ms / 1000.0
+        base_us: list[float] = []
+        t0 = time.perf_counter()
+        for k in range(ticks):
+            c0 = time.thread_time_ns()
+            _bare_exchange(buses, window)
+            base_us.append((time.thread_time_ns() - c0) / 1000.0)
+            _sleep_until(t0 + (k + 1) * period)
+        faults = int(hw.state.motor_fault.sum())
+        missed = hw.counters.missed_replies
+    finally:
+        hw.stop()
+    d50, d99 = _percentile(driver_us, 0.5), _percentile(driver_us, 0.99)
+    b50, b99 = _percentile(base_us, 0.5), _percentile(base_us, 0.99)
+    return (f"  {motors:>6}  {d50:>9.0f} {d99:>9.0f}   {b50:>9.0f} {b99:>9.0f}   "
+            f"{d50 / b50:>5.2f}x   {d50 - b50:>8.0f}   ({missed} replies after the window, "
+            f"{faults} motors faulted at the end)")
+
+
+def _sleep_until(deadline: float) -> None:
+    remaining = deadline - time.perf_counter()
+    if remaining > 0:
+        time.sleep(remaining)
+
+
+def _bare_exchange(buses: list[tuple[Any, list[Any]]], window: float) -> None:
+    """python-can alone: send each bus's frames, receive as many replies (or time out)."""
+    for bus, messages in buses:
+        for msg in messages:
+            bus.send(msg)
+    deadline = time.perf_counter() + window
+    for bus, messages in buses:
+        want = len(messages)
+        while want:
+            remaining = deadline - time.perf_counter()
+            if remaining <= 0 or bus.recv(timeout=remaining) is None:
+                break
+            want -= 1
+    for bus, _ in buses:  # late ones, as the driver takes them at its next read
+        while bus.recv(timeout=0.0) is not None:
+            pass
+
+
+def bench_driver(ticks: int) -> None:
+    """Print the driver-cost table for 12 and 23 motors."""
+    print(f"\ndriver per tick: CPU time of the driver's thread (µs, {ticks} ticks at ~500 Hz; "
+          "the firmware runs in other processes)")
+    print(f"  {'motors':>6}  {'driver p50':>9} {'p99':>9}   {'python-can':>9} {'p99':>9}   "
+          f"{'ratio':>6}   {'on top':>8}")
     with tempfile.TemporaryDirectory() as tmp:
-        config = legs_config(Path(tmp))
-        script = (f"1.0:damp,2.0:load,{min(6.5, seconds - 2):g}:start_locomotion,"
-                  f"{max(seconds - 1.5, 0.1):g}:damp")
-        cmd = [sys.executable, "-m", "bar.cli.main", "run", str(config), "--duration",
-               f"{seconds:g}", "--script", script]
-        print(f"\nbar run: {LEGS} simulated motors (2 virtual buses of 6) at 500 Hz for "
-              f"{seconds:g} s")
+        for motors in (LEGS, 23):
+            print(bench_driver_tick(motors, ticks, Path(tmp)), flush=True)
+
+
+def bench_run(seconds: float, motors: int) -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        config = config_for(motors, Path(tmp))
+        summary_path = Path(tmp) / "summary.json"
+        loco = min(6.5, seconds - 2)
+        script = (f"1.0:damp,2.0:load,{loco:g}:start_locomotion,"
+                  f"{max(seconds - 1.5, loco + 0.5):g}:damp,{seconds - 0.5:g}:quit")
+        cmd = [sys.executable, "-m", "bar.cli.main", "run", str(config), "--no-transport",
+               "--script", script, "--summary", str(summary_path)]
+        print(f"\nbar run: {motors} simulated motors (firmware in its own processes) at 500 Hz "
+              f"for {seconds:g} s, load average {_load()}")
         proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT,
                               env=os.environ | {"PYTHONPATH": str(ROOT)})
+        summary = json.loads(summary_path.read_text()) if summary_path.exists() else None
     out = proc.stdout
     if proc.returncode != 0:
-        print(f"  bar run failed ({proc.returncode}):\n{out}\n{proc.stderr}")
-        return
+        print(f"  bar run ended with {proc.returncode}:\n{out}\n{proc.stderr}")
     for line in out.splitlines():
         if line.startswith(("real-time", "CPU affinity", "memory:", "loop:", "period jitter",
-                            "tick work", "overruns", "ended:")) or " → " in line:
+                            "tick work", "overruns", "ended:", "firmware:", "session:")) \
+                or " → " in line:
             print("  " + line.strip())
-    m = re.search(r"frames sent (\d+), frames received (\d+)", out)
-    t = re.search(r"loop: \d+ ticks in ([\d.]+) s", out)
-    if m and t:
-        sent, received, elapsed = int(m.group(1)), int(m.group(2)), float(t.group(1))
-        per_bus = (sent + received) / elapsed / 2
-        capacity = 1_000_000 / BITS_PER_FRAME
-        print(f"  CAN: {per_bus:,.0f} frames/s per bus (commands + replies) = "
-              f"{per_bus / capacity:.0%} of the ~{capacity:,.0f} a 1 Mbit/s bus carries")
-    c = re.search(r"CAN: (.*)", out)
-    if c:
-        print("  counters: " + c.group(1))
+    if summary is None:
+        return
+    ticks = summary["ticks"]
+    print(f"  summary: {summary['achieved_rate_hz']:.2f} Hz, overruns {summary['overruns']} "
+          f"({100 * summary['overruns'] / max(ticks, 1):.2f} % of {ticks} ticks), jitter p99 "
+          f"{summary['jitter_us']['p99']:.0f} µs, motor faults "
+          f"{summary['motor_faults']}, safety events {len(summary['safety_events'])}")
+    print("  host tuning: " + "; ".join(f"{k}: {v}" for k, v in summary["host_tuning"].items()))
+    elapsed = ticks / max(summary["achieved_rate_hz"], 1e-9)
+    capacity = 1_000_000 / BITS_PER_FRAME
+    for bus, c in summary["buses"].items():
+        per_s = (c["sent"] + c["received"]) / elapsed
+        print(f"  {bus}: {c}; {per_s:,.0f} frames/s = {per_s / capacity:.0%} of a 1 Mbit/s bus")
+
+
+def _load() -> str:
+    try:
+        return " ".join(f"{x:.2f}" for x in os.getloadavg())
+    except OSError:
+        return "unknown"
 
 
 def main() -> int:
-    """Run both parts."""
+    """Run every part."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=20.0, help="length of the bar run")
-    ap.add_argument("--no-run", action="store_true", help="only the codec")
+    ap.add_argument("--motors", type=int, choices=(LEGS, 23), default=23,
+                    help="motors of the bar run (12: the legs; 23: the whole robot)")
+    ap.add_argument("--ticks", type=int, default=3000, help="ticks of each driver measurement")
+    ap.add_argument("--no-run", action="store_true", help="only the codec and the driver")
     args = ap.parse_args()
     print(f"{platform.python_implementation()} {platform.python_version()}, numpy "
-          f"{np.__version__}, {os.cpu_count()} CPUs, {platform.machine()}")
+          f"{np.__version__}, {os.cpu_count()} CPUs, {platform.machine()}, load average "
+          f"{_load()}")
+    logging.getLogger("bar.hardware.mit.driver").setLevel(logging.ERROR)  # counted instead
     bench_codec()
+    bench_driver(args.ticks)
     if not args.no_run:
-        bench_run(args.seconds)
+        bench_run(args.seconds, args.motors)
     return 0
 
 

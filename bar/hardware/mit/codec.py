@@ -471,3 +471,68 @@ def encode_replies(
     if fmt is ReplyFormat.MIT6:
         return out[:, :6].copy()
     return out
+
+
+class ReplyDecoder:
+    """Decodes the replies of a fixed set of motors into preallocated arrays.
+
+    The same arithmetic as :func:`decode_replies` (a test checks they agree), for the
+    common tick where every motor answered: the formats' masks, ranges and output arrays
+    are made once, so a tick's decode is a few in-place numpy operations and no
+    allocation beyond numpy's temporaries.
+    """
+
+    def __init__(self, formats: NDArray[np.int8], r: Ranges) -> None:
+        n = len(formats)
+        self.n = n
+        self._dm = formats == FORMAT_CODES[ReplyFormat.DAMIAO]
+        self._cm = formats == FORMAT_CODES[ReplyFormat.CUBEMARS]
+        self._any_status = bool(self._dm.any() or self._cm.any())
+        self._span = r.span5[_PVT].copy()
+        self._lo = r.lo5[_PVT].copy()
+        self._x = np.zeros((3, n), dtype=np.uint64)
+        self._f = np.zeros((3, n), dtype=F32)
+        self._w = np.zeros(n, dtype=np.uint64)
+        self._b = np.zeros(n, dtype=np.uint64)
+        self.id_byte = np.zeros(n, dtype=np.int64)
+        self.status = np.full(n, -1, dtype=np.int64)
+        self.temperature = np.full(n, np.nan)
+        self.mos_temperature = np.full(n, np.nan)
+        self._long = np.zeros(n, dtype=bool)
+        self._mask = np.zeros(n, dtype=bool)
+
+    def decode(self, frames: U8, lengths: NDArray[np.integer]) -> Replies:
+        """Decode ``frames`` (n × 8, C-contiguous) with their ``lengths``; views, reused."""
+        w = self._w
+        np.copyto(w, frames.view(">u8")[:, 0], casting="unsafe")
+        x = self._x
+        np.right_shift(w, _U40, out=x[0])
+        np.right_shift(w, _U28, out=x[1])
+        np.right_shift(w, _U16, out=x[2])
+        x &= _M16_12
+        f = self._f
+        np.copyto(f, x, casting="unsafe")
+        f *= self._span
+        f /= _SCALE3
+        f += self._lo
+        np.right_shift(w, _U56, out=self._b)
+        np.copyto(self.id_byte, self._b, casting="unsafe")
+        if self._any_status:
+            self._status(w, lengths)
+        return Replies(self.id_byte, f[0], f[1], f[2], self.status, self.temperature,
+                       self.mos_temperature)
+
+    def _status(self, w: NDArray[np.uint64], lengths: NDArray[np.integer]) -> None:
+        long = np.greater_equal(lengths, FRAME_BYTES, out=self._long)
+        b6 = ((w >> _U8) & _M8).astype(np.int64)
+        b7 = (w & _M8).astype(np.int64)
+        self.status.fill(-1)
+        self.temperature.fill(np.nan)
+        self.mos_temperature.fill(np.nan)
+        dm = np.logical_and(long, self._dm, out=self._mask)
+        self.status[dm] = self.id_byte[dm] >> 4
+        self.temperature[dm] = b7[dm]
+        self.mos_temperature[dm] = b6[dm]
+        cm = np.logical_and(long, self._cm, out=self._mask)
+        self.status[cm] = b7[cm]
+        self.temperature[cm] = (b6[cm] ^ 0x80) - 0x80  # CubeMars: signed

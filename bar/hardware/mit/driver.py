@@ -45,7 +45,13 @@ from bar.control.limits import JointLimits
 from bar.errors import HardwareError
 from bar.hardware.base import HardwareState
 from bar.hardware.mit.canbus import drain, open_bus
-from bar.hardware.mit.codec import Special, decode_replies, encode_commands, special_frame
+from bar.hardware.mit.codec import (
+    ReplyDecoder,
+    Special,
+    decode_replies,
+    encode_commands,
+    special_frame,
+)
 from bar.hardware.mit.faults import MotorFaults
 from bar.hardware.mit.mapping import Motor, MotorMap
 from bar.hardware.mit.sim_motors import SimulatedMotors
@@ -150,6 +156,7 @@ class MitCanHardware:
         self._written = False
         """Whether commands went out since the last read (else read asks the motors)."""
         self._zero_cmd = np.zeros((n, 5))
+        self._decoder = ReplyDecoder(self.map.formats, self.map.ranges)
         self.faults = MotorFaults(motors, self.map, spec.reply_timeout_ms)
         """Each motor's last status and temperature, and why it is faulted."""
         self.temperature = self.faults.temperature
@@ -269,28 +276,28 @@ class MitCanHardware:
             b.pending = int(np.count_nonzero(missing))
             if b.pending:
                 waiting.append(b)
-        polled = [b for b in waiting if b.fd >= 0]
+        polled = {b.fd: b for b in waiting if b.fd >= 0}
         while polled:
-            for b in polled:
-                while b.pending > 0 and self._take(b, want, 0.0):
-                    pass
-            polled = [b for b in polled if b.pending > 0]
-            if not polled:
-                break
             remaining = deadline - _now()
-            if remaining <= 0:
-                break
             try:
-                select.select([b.fd for b in polled], [], [], remaining)
+                ready, _, _ = select.select(list(polled), [], [], max(remaining, 0.0))
             except (OSError, ValueError):
                 break
+            if not ready:
+                break
+            for fd in ready:
+                b = polled[fd]
+                while b.pending > 0 and self._take(b, want, 0.0):
+                    pass
+                if b.pending <= 0:
+                    del polled[fd]
         for b in waiting:
             if b.fd < 0:
                 while b.pending > 0:
                     remaining = deadline - _now()
                     if remaining <= 0 or not self._take(b, want, remaining):
                         break
-        self._drain_all()
+        # What came beyond the replies waited for is taken by the next read.
 
     def _drain_all(self) -> int:
         n = 0
@@ -443,11 +450,15 @@ class MitCanHardware:
         if not idx.size:
             return
         self._fresh[idx] = False
-        whole = idx.size == self.map.n
-        ranges = self.map.ranges if whole else self.map.ranges.take(idx)
-        r = decode_replies(self._rx[idx], self._rx_len[idx], self.map.formats[idx], ranges)
         s = self.state
-        self.map.state_to_joint(idx, r.p, r.v, r.t, s.position, s.velocity, s.effort)
+        if idx.size == self.map.n:  # every motor answered: the preallocated whole-bus path
+            r = self._decoder.decode(self._rx, self._rx_len)
+            self.map.state_to_joint(slice(None), r.p, r.v, r.t, s.position, s.velocity,
+                                    s.effort)
+        else:
+            r = decode_replies(self._rx[idx], self._rx_len[idx], self.map.formats[idx],
+                               self.map.ranges.take(idx))
+            self.map.state_to_joint(idx, r.p, r.v, r.t, s.position, s.velocity, s.effort)
         s.last_update[idx] = time
         self.faults.take(idx, r)
 

@@ -229,7 +229,7 @@ class MotorMap:
     # -------------------------------------------------------------------- states
     def state_to_joint(
         self,
-        index: NDArray[np.intp],
+        index: NDArray[np.intp] | slice,
         p: NDArray[np.floating],
         v: NDArray[np.floating],
         t: NDArray[np.floating],
@@ -238,6 +238,12 @@ class MotorMap:
         effort: FloatArray,
     ) -> None:
         """Write the joint-space state of the motors at ``index`` into the three arrays."""
+        if isinstance(index, slice):  # every motor: in place, no temporaries kept
+            np.subtract(p, self.offset, out=position)
+            position /= self._dg
+            np.divide(v, self._dg, out=velocity)
+            np.multiply(t, self._dg, out=effort)
+            return
         dg = self._dg[index]
         position[index] = (p - self.offset[index]) / dg
         velocity[index] = v / dg

@@ -179,10 +179,9 @@ class FirmwareProcess:
 
     def request(self, op: str, *args: Any) -> Any:
         """One control request; its answer (ValueError from the child is raised here)."""
-        if not self.started:
-            if op in _SETTERS and self._ctl is None:  # before start: done once it runs
-                self._queued.append((op, *args))
-                return None
+        if not self.started and op in _SETTERS and self._ctl is None:
+            self._queued.append((op, *args))  # before start: done once it runs
+            return None
         if self._ctl is None or self.dead:
             raise HardwareError(f"simulated motors on {self.bus} are not running")
         self._ctl.sendall(pickle.dumps((op, *args)))

@@ -204,3 +204,22 @@ def test_replies_round_trip_within_one_count(fmt: ReplyFormat) -> None:
         assert back.temperature.tolist() == temp.tolist()
     else:
         assert back.id_byte.tolist() == list(range(n))
+
+
+@given(st.integers(min_value=1, max_value=30), st.integers(min_value=0, max_value=2**32 - 1))
+def test_the_preallocated_whole_bus_decoder_agrees_with_decode_replies(n: int, seed: int) -> None:
+    from bar.hardware.mit.codec import ReplyDecoder
+
+    rng = np.random.default_rng(seed)
+    formats = rng.integers(0, 3, n).astype(np.int8)
+    r = Ranges.symmetric(rng.uniform(1, 20, n), rng.uniform(1, 60, n), 500.0, 5.0,
+                         rng.uniform(5, 200, n), n=n)
+    frames = rng.integers(0, 256, (n, 8)).astype(np.uint8)
+    lengths = np.where(formats == 0, 6, np.where(rng.random(n) < 0.2, 6, 8)).astype(np.uint8)
+    decoder = ReplyDecoder(formats, r)
+    for _ in range(2):  # reused buffers give the same answer the second time
+        mine = decoder.decode(frames, lengths)
+        ref = decode_replies(frames, lengths, formats, r)
+        for field in ("id_byte", "p", "v", "t", "status", "temperature", "mos_temperature"):
+            np.testing.assert_array_equal(getattr(mine, field), getattr(ref, field),
+                                          err_msg=field)
