@@ -26,6 +26,7 @@ from bar.input import GamepadPublisher, KeyboardIntents
 from bar.input.keyboard import help_line
 from bar.runtime import ControlLoop, WallClock, build_stack
 from bar.runtime.pacer import Pacer, RealtimeReport, request_realtime
+from bar.runtime.run_summary import RunRecorder, finish_session, start_lines
 from bar.runtime.script import ScriptRunner, parse_script
 from bar.runtime.stack import Stack, make_hardware
 from bar.runtime.wall import WallClockRun, WallRunResult
@@ -50,6 +51,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--no-transport", action="store_true",
                    help="do not open the Zenoh bridge (bar mode, remote policy runners)")
     p.add_argument("--cpu", type=int, help="CPU to pin the loop to (default: the last one)")
+    p.add_argument("--summary", metavar="FILE.json",
+                   help="write what the session did as JSON (transitions, rate, jitter, "
+                   "faults, per-bus frame counters, host tuning)")
     p.set_defaults(run=run)
 
 
@@ -91,11 +95,7 @@ class _Printer:
                 self.say(f"{t:8.3f} s  safety ok")
             else:
                 self.say(f"{t:8.3f} s  safety fault: {status.message}")
-                hw = self.stack.hardware.state
-                for name, bad, message in zip(self.stack.hardware.joint_names, hw.motor_fault,
-                                              hw.motor_fault_message, strict=False):
-                    if bad and message:
-                        self.say(f"{t:8.3f} s    motor {name}: {message}")
+                # Each motor's own fault is printed once by RunRecorder, when it begins.
         self._status = status
         sb = self.standby
         if sb is not None:
@@ -172,10 +172,14 @@ def run(args: argparse.Namespace) -> int:
             _say(f"keys: {help_line()}")
         if gamepad is not None:
             gamepad.start()
+        for line in start_lines(stack):
+            _say(line)
         printer = _Printer(stack, runner, _say)
+        recorder = RunRecorder(stack, _say)
         pacer = Pacer(loop.period)
         try:
-            result = WallClockRun(loop, pacer, args.duration, after_tick=printer).run()
+            result = WallClockRun(loop, pacer, args.duration,
+                                  after_tick=lambda t: (printer(t), recorder(t))).run()
         except SystemExit as exc:  # SIGTERM or SIGHUP (the driver turns them into this)
             result = WallRunResult(f"terminated ({exc.code})", pacer.stats())
             code = exc.code if isinstance(exc.code, int) else 1
@@ -186,9 +190,10 @@ def run(args: argparse.Namespace) -> int:
     assert result is not None
     for line in _report(stack, result):
         _say(line)
-    if result.reason.startswith("terminated"):
-        return code
-    return 130 if result.reason == "interrupted" else 0
+    forced = code if result.reason.startswith("terminated") else (
+        130 if result.reason == "interrupted" else None)
+    return finish_session(stack, result, recorder, runner, realtime, args.summary, _say,
+                          forced)
 
 
 def _banner(stack: Stack, config: str) -> str:

@@ -131,8 +131,12 @@ def test_error_states_and_over_temperature_are_faults(hw: MitCanHardware) -> Non
     hw.sim.motor("j3").set_error(0xA)
     hw.sim.motor("j1").set_error(2)
     assert tick.until(pd(0.0), lambda: bool(hw.state.motor_fault[[1, 3]].all()))
-    assert hw.state.motor_fault_message[3] == "reports overcurrent"
-    assert hw.state.motor_fault_message[1] == "reports over-current"
+    assert hw.state.motor_fault_message[3] == "reports overcurrent (Damiao state 0xA)"
+    assert hw.state.motor_fault_message[1] == "reports over-current (CubeMars error 2)"
+    # Each change of a motor's fault is recorded once, naming joint, bus, id and model.
+    events = [e.line() for e in hw.faults.history]
+    assert "motor fault: j3 (can1 id 0x02 DM4340): reports overcurrent (Damiao state 0xA)" in events
+    assert len([e for e in events if e.startswith("motor fault: j3")]) == 1
     hw.sim.motor("j0").overheat(85.0)  # above bar's 80 °C, below the firmware's trip
     assert tick.until(pd(0.0), lambda: bool(hw.state.motor_fault[0]))
     assert hw.state.motor_fault_message[0] == "temperature 85 °C, limit 80 °C"
@@ -255,7 +259,8 @@ def test_the_firmware_watchdog_when_the_master_goes_quiet() -> None:
         assert not h.sim.motor("j0").enabled  # Damiao: out of motor mode, state D
         msgs = h.state.motor_fault_message
         # At once every motor was silent too long; then their replies say what happened.
-        assert tick.until(pd(0.2), lambda: msgs[0] == msgs[3] == "reports communication lost"
+        lost = "reports communication lost (Damiao state 0xD)"
+        assert tick.until(pd(0.2), lambda: msgs[0] == msgs[3] == lost
                           and not h.state.motor_fault[[1, 2]].any())
         assert h.sim.motor("j2").last_command[2] == pytest.approx(30.0 / 4, rel=0.01)
     finally:

@@ -86,6 +86,25 @@ class Counters:
         return asdict(self)
 
 
+@dataclass
+class BusCounters:
+    """One bus's frame counters (``bar run --summary`` reports them per bus)."""
+
+    sent: int = 0
+    received: int = 0
+    late: int = 0
+    """Replies taken after their tick's window."""
+    missed: int = 0
+    """Motor-ticks with no reply inside the window."""
+    unknown_id: int = 0
+    bad_length: int = 0
+    send_errors: int = 0
+
+    def as_dict(self) -> dict[str, int]:
+        """Name → count."""
+        return asdict(self)
+
+
 class _Bus:
     """One opened channel, the motors on it, and its reply lookup table."""
 
@@ -109,6 +128,7 @@ class _Bus:
         self.fd = -1
         """The bus's file descriptor (-1: it has none, e.g. python-can's virtual bus)."""
         self.pending = 0
+        self.counts = BusCounters()
         self.warned: set[object] = set()
 
 
@@ -177,6 +197,10 @@ class MitCanHardware:
                 return b.channel
         raise KeyError(f"no bus {bus!r}; buses: {[b.name for b in self._buses]}")
 
+    def bus_counters(self) -> dict[str, dict[str, int]]:
+        """Bus name → its frame counters."""
+        return {b.name: b.counts.as_dict() for b in self._buses}
+
     def diagnostics(self) -> dict[str, float]:
         """Counters and the motors' state, for ``/diagnostics``."""
         out: dict[str, float] = {k: float(v) for k, v in self.counters.as_dict().items()}
@@ -192,9 +216,11 @@ class MitCanHardware:
             b.bus.send(msg, timeout=self._send_timeout)
         except (can.CanError, OSError, ValueError) as exc:
             self.counters.send_errors += 1
+            b.counts.send_errors += 1
             self._warn_once(b, "send", "send failed on %s: %s", b.name, exc)
             return False
         self.counters.frames_sent += 1
+        b.counts.sent += 1
         return True
 
     def _warn_once(self, b: _Bus, key: object, fmt: str, *args: object) -> None:
@@ -216,6 +242,7 @@ class MitCanHardware:
                 self._len_buf[i] = n
                 self._fresh_buf[i] = 1
                 self.counters.frames_received += 1
+                b.counts.received += 1
                 return i
         return self._reject(b, msg)
 
@@ -228,15 +255,18 @@ class MitCanHardware:
         n = len(data)
         if msg.is_remote_frame or msg.is_extended_id:
             self.counters.unknown_id += 1
+            b.counts.unknown_id += 1
             self._warn_once(b, ("id", msg.arbitration_id), "%s: frame with id 0x%X from no "
                             "known motor", b.name, msg.arbitration_id)
             return -1
         if n != 6 and n != 8:
             self.counters.bad_length += 1
+            b.counts.bad_length += 1
             self._warn_once(b, ("len", n), "%s: %d-byte frame from id 0x%X (replies are 6 or "
                             "8 bytes)", b.name, n, msg.arbitration_id)
             return -1
         self.counters.unknown_id += 1
+        b.counts.unknown_id += 1
         self._warn_once(b, ("id", msg.arbitration_id, data[0]), "%s: reply from unknown "
                         "motor (id 0x%X, byte 0 0x%02X)", b.name, msg.arbitration_id, data[0])
         return -1
@@ -299,11 +329,12 @@ class MitCanHardware:
                         break
         # What came beyond the replies waited for is taken by the next read.
 
-    def _drain_all(self) -> int:
+    def _drain_all(self, late: bool = False) -> int:
         n = 0
         for b in self._buses:
             if b.bus is None:
                 continue
+            before = n
             while True:
                 try:
                     msg = b.bus.recv(timeout=0.0)
@@ -315,6 +346,8 @@ class MitCanHardware:
                 if i >= 0:
                     self._replied_buf[i] = 1
                     n += 1
+            if late:
+                b.counts.late += n - before
         return n
 
     def _send_special(self, kind: Special, which: NDArray[np.bool_] | None = None) -> None:
@@ -389,7 +422,7 @@ class MitCanHardware:
         """Take late replies, decode every fresh one, update faults."""
         if not self._running:
             return
-        late = self._drain_all()
+        late = self._drain_all(late=True)
         self.counters.late_replies += late
         if not self._written:
             # Nothing was sent since the last read (the first tick, or a stalled loop):
@@ -411,7 +444,12 @@ class MitCanHardware:
         self._write(commands)
         self._written = True
         self._collect(_now() + self._window)
-        self.counters.missed_replies += int(self.map.n - np.count_nonzero(self._replied))
+        missed = 0
+        for b in self._buses:  # what each bus still owed when the window closed
+            if b.pending > 0:
+                b.counts.missed += b.pending
+                missed += b.pending
+        self.counters.missed_replies += missed
 
     def _write(self, commands: NDArray[np.float64]) -> None:
         if not math.isfinite(float(commands.sum())):
@@ -433,6 +471,7 @@ class MitCanHardware:
             bus = b.bus
             if bus is None:
                 continue
+            on_bus = 0
             for i, msg in zip(b.rows, b.messages, strict=True):
                 o = 8 * i
                 msg.data[:] = raw[o:o + 8]
@@ -440,9 +479,12 @@ class MitCanHardware:
                     bus.send(msg, timeout=timeout)
                 except (can.CanError, OSError, ValueError) as exc:
                     self.counters.send_errors += 1
+                    b.counts.send_errors += 1
                     self._warn_once(b, "send", "send failed on %s: %s", b.name, exc)
                     continue
-                sent += 1
+                on_bus += 1
+            b.counts.sent += on_bus
+            sent += on_bus
         self.counters.frames_sent += sent
 
     def _decode_fresh(self, time: float) -> None:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -34,6 +35,26 @@ TEMPERATURE_HYSTERESIS_C = 5.0
 SILENT, STATUS, HOT = 1, 2, 4
 
 
+HISTORY_LIMIT = 1000
+
+
+@dataclass(frozen=True, slots=True)
+class FaultEvent:
+    """A motor's fault began, changed (``message``) or ended (``message`` empty)."""
+
+    t: float
+    joint: str
+    motor: str
+    """The motor as messages name it: joint, bus, id, model."""
+    message: str
+
+    def line(self) -> str:
+        """How ``bar run`` prints it."""
+        if self.message:
+            return f"motor fault: {self.motor}: {self.message}"
+        return f"motor {self.motor}: healthy again"
+
+
 class MotorFaults:
     """Fault flags of every motor, from its replies and its silence."""
 
@@ -52,6 +73,8 @@ class MotorFaults:
         """Bit set per motor: SILENT, STATUS, HOT."""
         self.events = 0
         """How many times a motor went from healthy to faulted."""
+        self.history: list[FaultEvent] = []
+        """Each change of a motor's fault, once (the first :data:`HISTORY_LIMIT`)."""
         self._is_dm = motor_map.formats == FORMAT_CODES[ReplyFormat.DAMIAO]
         self._is_cm = motor_map.formats == FORMAT_CODES[ReplyFormat.CUBEMARS]
 
@@ -92,6 +115,8 @@ class MotorFaults:
                     log.warning("motor fault: %s: %s", m.label, message)
             elif report:
                 log.warning("motor %s healthy again", m.label)
+            if report and len(self.history) < HISTORY_LIMIT:
+                self.history.append(FaultEvent(time, m.joint, m.label, message))
         return new
 
     def message(self, i: int, reason: int, time: float, state: HardwareState) -> str:
@@ -102,8 +127,10 @@ class MotorFaults:
             parts.append(f"no reply for {age:.0f} ms (reply_timeout_ms {self.timeout_ms:g})")
         if reason & STATUS:
             code = int(self.status[i])
-            name = damiao_state_name(code) if self._is_dm[i] else cubemars_error_name(code)
-            parts.append(f"reports {name}")
+            if self._is_dm[i]:
+                parts.append(f"reports {damiao_state_name(code)} (Damiao state 0x{code:X})")
+            else:
+                parts.append(f"reports {cubemars_error_name(code)} (CubeMars error {code})")
         if reason & HOT:
             parts.append(f"temperature {self.temperature[i]:.0f} °C, limit "
                          f"{self.max_temperature[i]:g} °C")
