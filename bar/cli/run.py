@@ -177,9 +177,13 @@ def run(args: argparse.Namespace) -> int:
         printer = _Printer(stack, runner, _say)
         recorder = RunRecorder(stack, _say)
         pacer = Pacer(loop.period)
+
+        def after_tick(t: float) -> None:
+            printer(t)
+            recorder(t)
+
         try:
-            result = WallClockRun(loop, pacer, args.duration,
-                                  after_tick=lambda t: (printer(t), recorder(t))).run()
+            result = WallClockRun(loop, pacer, args.duration, after_tick=after_tick).run()
         except SystemExit as exc:  # SIGTERM or SIGHUP (the driver turns them into this)
             result = WallRunResult(f"terminated ({exc.code})", pacer.stats())
             code = exc.code if isinstance(exc.code, int) else 1
