@@ -29,7 +29,7 @@ from bar.runtime.pacer import Pacer, RealtimeReport, request_realtime
 from bar.runtime.run_summary import RunRecorder, finish_session, start_lines
 from bar.runtime.script import ScriptRunner, parse_script
 from bar.runtime.stack import Stack, make_hardware
-from bar.runtime.wall import WallClockRun, WallRunResult
+from bar.runtime.wall import WallClockRun, WallRunResult, freeze_heap
 from bar.validation import validate_path
 
 
@@ -164,6 +164,7 @@ def run(args: argparse.Namespace) -> int:
         logging.getLogger("bar.hardware.mit.driver").setLevel(logging.ERROR)
     bridge = None if args.no_transport else _open_bridge(stack)
     try:
+        freeze_heap()  # the long full collection happens before any motor is enabled
         loop.start()
         _say(f"{stack.clock.now():8.3f} s  start in {stack.mode_manager.state}: "
              f"{', '.join(stack.manager.active_controllers())}")

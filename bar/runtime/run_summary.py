@@ -131,6 +131,10 @@ def build_summary(
         "host_tuning": host_tuning(realtime, result, hw),
         "exit_report": str(getattr(hw, "exit_report", "")),
     }
+    sim = getattr(hw, "sim", None)
+    pids = getattr(sim, "pids", None)
+    if isinstance(pids, dict):
+        summary["firmware_pids"] = pids
     return summary
 
 

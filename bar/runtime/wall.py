@@ -11,6 +11,7 @@ Stopping the hardware is the caller's job, in a ``finally``.
 
 from __future__ import annotations
 
+import gc
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -33,6 +34,18 @@ class WallRunResult:
     reason: str
     """``quit`` (the operator), ``duration``, or ``interrupted`` (Ctrl-C)."""
     stats: PacerStats
+
+
+def freeze_heap() -> None:
+    """Collect and freeze what exists, before the hardware starts.
+
+    :func:`gc_paused` begins with a full collection, which holds the interpreter for as
+    long as the heap is big (100s of ms in a large process). Done after motors entered
+    motor mode, it would starve the driver's keep-alive and let their CAN watchdogs run
+    out. After this, that collection only looks at what was made since.
+    """
+    gc.collect()
+    gc.freeze()
 
 
 class WallClockRun:
@@ -58,6 +71,7 @@ class WallClockRun:
         """Run until quit, duration or Ctrl-C (the loop is started if it was not)."""
         loop = self.loop
         if not loop._started:
+            freeze_heap()
             loop.start()
         clock = loop.stack.clock
         pacer = self.pacer

@@ -186,6 +186,7 @@ class MitCanHardware:
         self._running = False
         self._opened = False
         self._signals: dict[int, Any] = {}
+        self._keeper: _Keeper | None = None
         self.exit_report = ""
         """What the last stop did (e.g. 'exit motor mode: 23 of 23 motors confirmed')."""
 
@@ -374,6 +375,8 @@ class MitCanHardware:
         self._running = True
         atexit.register(self.stop)
         self._catch_signals()
+        self._keeper = _Keeper(self)
+        self._keeper.start()
 
     def _open(self) -> None:
         if self.sim is not None:
@@ -395,7 +398,13 @@ class MitCanHardware:
         n = self.map.n
         self._replied[:] = False
         timeout = self.spec.start_timeout_ms / 1000.0
-        for _ in range(self.spec.start_attempts):
+        # The zero-torque command, encoded once: motors already up get it on every retry,
+        # so that their CAN watchdog does not run out while others are still asked.
+        encode_commands(*self.map.commands_to_motor(self._zero_cmd), self.map.ranges,
+                        out=self._frames)
+        for attempt in range(self.spec.start_attempts):
+            if attempt:
+                self._send_frames(self._replied.copy())
             self._send_special(Special.ENTER_MOTOR_MODE, ~self._replied)
             self._collect(time.perf_counter() + timeout)
             if self._replied.all():
@@ -422,6 +431,14 @@ class MitCanHardware:
         """Take late replies, decode every fresh one, update faults."""
         if not self._running:
             return
+        keeper = self._keeper
+        if keeper is not None and keeper.alive:
+            with keeper.lock:  # the keeper goes on until the loop's first write
+                self._read(time)
+        else:
+            self._read(time)
+
+    def _read(self, time: float) -> None:
         late = self._drain_all(late=True)
         self.counters.late_replies += late
         if not self._written:
@@ -440,6 +457,9 @@ class MitCanHardware:
         """Send every command, then collect replies until the window closes."""
         if not self._running:
             return
+        if self._keeper is not None:
+            self._keeper.stop()
+            self._keeper = None
         self._replied[:] = False
         self._write(commands)
         self._written = True
@@ -462,8 +482,15 @@ class MitCanHardware:
         self.counters.special_frame_collisions += moved
         self._send_frames()
 
-    def _send_frames(self) -> None:
-        """Send the encoded commands in ``_frames``, one python-can message per motor."""
+    def _send_frames(self, which: NDArray[np.bool_] | None = None) -> None:
+        """Send the encoded commands in ``_frames`` (to the motors in ``which``, or all)."""
+        if which is not None:
+            for b in self._buses:
+                for i, msg in zip(b.rows, b.messages, strict=True):
+                    if which[i] and b.bus is not None:
+                        msg.data[:] = self._frames_view[8 * i:8 * i + 8]
+                        self._send(b, msg)
+            return
         raw = self._frames_view
         timeout = self._send_timeout
         sent = 0
@@ -509,6 +536,9 @@ class MitCanHardware:
         """Exit motor mode on every motor, close the buses (idempotent)."""
         if not self._opened:
             return
+        if self._keeper is not None:
+            self._keeper.stop()
+            self._keeper = None
         self._running = False
         self._shutdown()
 
@@ -572,6 +602,64 @@ class MitCanHardware:
         for sig, handler in self._signals.items():
             signal.signal(sig, handler)
         self._signals.clear()
+
+
+class _Keeper:
+    """Between ``start`` and the loop's first read or write, keep the motors answered.
+
+    The caller may take a while to tick after ``start`` (building the rest of the run, a
+    full garbage collection before gc is paused, a slow first import): firmware with a
+    CAN watchdog would take that silence for a dead master and leave motor mode, and the
+    first tick would find every motor faulted. A thread re-sends the zero-torque commands
+    the motors hold every :data:`KEEP_PERIOD_S` and takes their replies — for at most
+    :data:`KEEP_AT_MOST_S`, so that a caller that never ticks still lets the watchdog do
+    its job. The first read, write or stop ends it (and waits for it) before touching the
+    buses.
+    """
+
+    def __init__(self, hw: MitCanHardware) -> None:
+        self.hw = hw
+        self.sent = 0
+        self.lock = threading.Lock()
+        """Held while the keeper uses the buses (a read in the meantime waits for it)."""
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="mit-can-keeper", daemon=True)
+
+    def start(self) -> None:
+        """Start keeping."""
+        self._thread.start()
+
+    @property
+    def alive(self) -> bool:
+        """Whether the thread still runs."""
+        return self._thread.is_alive()
+
+    def stop(self) -> None:
+        """Stop and wait for the thread (idempotent)."""
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join()
+
+    def _run(self) -> None:
+        hw = self.hw
+        end = _now() + KEEP_AT_MOST_S
+        while not self._stop.wait(KEEP_PERIOD_S) and _now() < end:
+            with self.lock:
+                if self._stop.is_set():
+                    break
+                hw._replied[:] = False
+                hw._send_frames()
+                hw._collect(_now() + hw._window)
+                hw._written = True  # what the next read decodes is an answer to this
+                self.sent += 1
+        with self.lock:
+            hw._written = False  # the next read asks once more, so its state is fresh
+
+
+KEEP_PERIOD_S = 0.01
+"""How often the keeper re-sends the held commands (well inside any CAN watchdog)."""
+KEEP_AT_MOST_S = 5.0
+"""How long the keeper keeps the motors answered if the loop never ticks."""
 
 
 def _raise_exit(signum: int, frame: FrameType | None) -> None:

@@ -247,6 +247,7 @@ class FirmwareProcesses:
                     bus, mine, [initial.get(m.joint, m.zero_offset) for m in mine], spec)
         self._by_joint = {rm.joint: rm for p in self.processes.values() for rm in p.motors}
         self.launcher: subprocess.Popen[bytes] | None = None
+        self._launcher_pid = 0
         self.running = False
         self.placement = ""
         """Where the firmware processes run (CPUs, scheduling), once started."""
@@ -266,8 +267,11 @@ class FirmwareProcesses:
 
     @property
     def pids(self) -> dict[str, int]:
-        """Bus → pid of its firmware process."""
-        return {b: int(p.info["pid"]) for b, p in self.processes.items() if p.info}
+        """Bus → pid of its firmware process, and ``launcher`` → the launcher's."""
+        out = {b: int(p.info["pid"]) for b, p in self.processes.items() if p.info}
+        if self._launcher_pid:
+            out["launcher"] = self._launcher_pid
+        return out
 
     def enabled(self) -> list[str]:
         """Joints whose motor is in motor mode (processes that died count as none)."""
@@ -291,6 +295,7 @@ class FirmwareProcesses:
                 [sys.executable, "-m", "bar.hardware.mit._firmware", *map(str, fds)],
                 pass_fds=fds, stdin=subprocess.DEVNULL, env=env,
             )
+            self._launcher_pid = self.launcher.pid
             for p in self.processes.values():
                 p.setup(placement)
             for p in self.processes.values():
