@@ -34,7 +34,7 @@ def bar_run(*args: str, timeout: float = 60.0) -> subprocess.CompletedProcess[st
 def test_the_operators_session_on_simulated_motors() -> None:
     r = bar_run(str(CONFIG), "--script", SESSION, "--duration", "15")
     out = r.stdout
-    assert r.returncode == 0, out + r.stderr
+    assert r.returncode == 3, out + r.stderr  # the early start_locomotion was refused
     assert "on mit_can (4 buses, 23 motors, simulated motors on virtual buses) at 500 Hz" in out
     assert re.search(r"start in zero_torque: joint_state_broadcaster, zero_torque_controller",
                      out)
@@ -53,6 +53,7 @@ def test_the_operators_session_on_simulated_motors() -> None:
         r"period jitter: p50 \d+ µs, p99 \d+ µs, max \d+ µs",
         r"overruns: \d+",
         r"CAN: frames sent \d+, frames received \d+, .*unknown id 0, bad length 0",
+        r"session: not as asked: 1 intent refused: start_locomotion at",
     ]
     at = 0
     for step in steps:

@@ -44,6 +44,8 @@ from bar.hardware.mit.socket_bus import SocketPairBus, bus_pair
 
 FIRMWARE_PRIORITY_BELOW = 10
 """SCHED_FIFO priority of the firmware processes below the loop's, when it has one."""
+FIRMWARE_PRIORITY = 50
+"""Their SCHED_FIFO priority when the loop has none (where permitted; else normal)."""
 READY_TIMEOUT_S = 60.0
 """How long a firmware process may take to import and answer (a loaded machine)."""
 _CTL_MAX = 1 << 16
@@ -339,7 +341,7 @@ def _placement_for_children() -> dict[str, Any]:
     cpus = set(os.sched_getaffinity(0))
     every = set(range(os.cpu_count() or 1))
     avoid = sorted(cpus) if cpus != every and every - cpus else []
-    priority = 0
+    priority = FIRMWARE_PRIORITY
     with contextlib.suppress(AttributeError, OSError):
         if os.sched_getscheduler(0) == os.SCHED_FIFO:
             priority = max(1, os.sched_getparam(0).sched_priority - FIRMWARE_PRIORITY_BELOW)
@@ -358,8 +360,9 @@ def _die_with_parent() -> None:
 def _place(placement: dict[str, Any]) -> dict[str, Any]:
     """Scheduling and CPUs as the parent asked; returns what took effect.
 
-    Simulated firmware stands for separate devices that answer within microseconds: when
-    the loop runs SCHED_FIFO, they do too, just below it, on the CPUs the loop leaves.
+    Simulated firmware stands for separate devices that answer within microseconds: they
+    run SCHED_FIFO where permitted (just below the loop when it has real time too), on the
+    CPUs the loop leaves; where real time is not permitted, at normal scheduling.
     """
     priority = int(placement.get("fifo_priority", 0))
     try:
