@@ -177,6 +177,8 @@ def test_bad_frames_are_counted_and_the_driver_carries_on() -> None:
         hw.stop()
     assert hw.counters.bad_length == 1
     assert hw.counters.unknown_id == 3
+    can0 = hw.bus_counters()["can0"]
+    assert (can0["bad_length"], can0["unknown_id"]) == (1, 3)
     assert not hw.state.motor_fault.any()
 
 
@@ -265,3 +267,42 @@ def test_the_firmware_watchdog_when_the_master_goes_quiet() -> None:
         assert h.sim.motor("j2").last_command[2] == pytest.approx(30.0 / 4, rel=0.01)
     finally:
         h.stop()
+
+
+def test_the_motors_stay_answered_until_the_first_tick_and_its_state_is_fresh() -> None:
+    # A watchdog much shorter than the pause below: only the keeper can keep them in motor mode.
+    h = make(simulation={"can_timeout_ms": 60.0})
+    h.start()
+    try:
+        assert h.sim is not None
+        time.sleep(0.4)  # the caller is slow to tick (a collection, imports, printing)
+        h.read(5.0)
+        assert not h.state.motor_fault.any(), list(h.state.motor_fault_message)
+        assert sorted(h.sim.enabled()) == ["j0", "j1", "j2", "j3"]
+        assert np.all(h.state.last_update == 5.0)
+        h.write(pd(0.0), 5.0)  # the loop's first write ends the keeper
+        assert h._keeper is None
+        h.read(6.0)  # the answers to that write
+        time.sleep(0.4)  # a loop that stops ticking: now the watchdog does its job
+        sent = h.counters.frames_sent
+        h.read(7.0)  # ...and a read with no write since the last one asks once more
+        assert h.counters.frames_sent == sent + 4
+        assert np.all(h.state.last_update == 7.0)
+        assert h.state.motor_fault_message[0] == "reports communication lost (Damiao state 0xD)"
+    finally:
+        h.stop()
+
+
+def test_frames_are_counted_per_bus() -> None:
+    h = make()
+    h.start()
+    try:
+        tick = Ticker(h)
+        tick.until(pd(0.0), lambda: h.counters.frames_received > 40)
+    finally:
+        h.stop()
+    per_bus = h.bus_counters()
+    assert sorted(per_bus) == ["can0", "can1"]
+    assert sum(c["sent"] for c in per_bus.values()) == h.counters.frames_sent
+    assert sum(c["received"] for c in per_bus.values()) == h.counters.frames_received
+    assert sum(c["missed"] for c in per_bus.values()) == h.counters.missed_replies
