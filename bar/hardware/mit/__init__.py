@@ -6,7 +6,10 @@
 * :mod:`~bar.hardware.mit.spec` — the ``hardware: {type: mit_can}`` section and its checks;
 * :mod:`~bar.hardware.mit.driver` — the driver (start, read, write, stop);
 * :mod:`~bar.hardware.mit.faults` — which motors are faulted and why;
-* :mod:`~bar.hardware.mit.sim_motors` — simulated motors on python-can's ``virtual`` bus;
+* :mod:`~bar.hardware.mit.sim_motors` — simulated firmware (threads on python-can's
+  ``virtual`` bus, for unit tests);
+* :mod:`~bar.hardware.mit.sim_process` — the simulated firmware in its own processes;
+* :mod:`~bar.hardware.mit.socket_bus` — the socket-pair CAN bus between the two;
 * :mod:`~bar.hardware.mit.canbus` — opening buses with plain errors, scanning for ids.
 """
 

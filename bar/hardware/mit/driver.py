@@ -4,12 +4,16 @@
 is a :class:`~bar.errors.HardwareError` naming the bus), sends enter-motor-mode to every
 motor, up to ``start_attempts`` times to those that have not answered, and refuses to
 start — naming the silent motors, or those reporting a fault — unless every motor answers
-healthy. It then sends each motor a zero-torque command.
+healthy. It then sends each motor a zero-torque command, and a keeper thread repeats it
+until the loop's first write (at most :data:`KEEP_AT_MOST_S`), so that the motors'
+watchdogs do not run out while the caller gets ready.
 
-**write** (every tick) encodes all commands at once, sends them all, then collects replies
-until every motor has answered or ``reply_window_ms`` has passed, keeping the newest reply
-of each motor. **read** (next tick) takes what came late, decodes every fresh reply in one
-go, converts to joint space and stamps ``last_update``. A motor silent for
+**write** (every tick) encodes all commands at once, sends them all, then waits on every
+bus at once until every motor has answered or ``reply_window_ms`` has passed, filing each
+reply through an id table (the newest per motor). **read** (next tick) takes what came
+late — or, when nothing was written since the last read, asks the motors again with the
+commands they hold, so the state is fresh — decodes every fresh reply in one go, converts
+to joint space and stamps ``last_update``. A motor silent for
 ``reply_timeout_ms``, or reporting a fault state or an over-temperature, gets
 ``motor_fault`` set with a message, which the safety monitor turns into a fault naming the
 joint. Nothing here raises while running: bus errors, replies from unknown ids and frames
@@ -33,7 +37,6 @@ import signal
 import threading
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
 from types import FrameType
 from typing import Any
 
@@ -44,6 +47,7 @@ from numpy.typing import NDArray
 from bar.control.limits import JointLimits
 from bar.errors import HardwareError
 from bar.hardware.base import HardwareState
+from bar.hardware.mit.buses import Bus, BusCounters, Counters
 from bar.hardware.mit.canbus import drain, open_bus
 from bar.hardware.mit.codec import (
     ReplyDecoder,
@@ -53,83 +57,15 @@ from bar.hardware.mit.codec import (
     special_frame,
 )
 from bar.hardware.mit.faults import MotorFaults
-from bar.hardware.mit.mapping import Motor, MotorMap
+from bar.hardware.mit.keeper import KEEP_AT_MOST_S, Keeper
+from bar.hardware.mit.mapping import MotorMap
 from bar.hardware.mit.sim_motors import SimulatedMotors
 from bar.hardware.mit.sim_process import FirmwareProcesses
 from bar.hardware.mit.spec import MitCanHardwareSpec
 
 log = logging.getLogger(__name__)
 
-
-
-@dataclass
-class Counters:
-    """Events counted while running (reported on /diagnostics and at exit)."""
-
-    frames_sent: int = 0
-    frames_received: int = 0
-    send_errors: int = 0
-    late_replies: int = 0
-    """Replies that came after their tick's window (taken at the next read)."""
-    missed_replies: int = 0
-    """Motor-ticks with no reply inside the window."""
-    unknown_id: int = 0
-    bad_length: int = 0
-    error_frames: int = 0
-    special_frame_collisions: int = 0
-    """Commands moved one position count so as not to be a special frame."""
-    non_finite_commands: int = 0
-    fault_events: int = 0
-
-    def as_dict(self) -> dict[str, int]:
-        """Name → count."""
-        return asdict(self)
-
-
-@dataclass
-class BusCounters:
-    """One bus's frame counters (``bar run --summary`` reports them per bus)."""
-
-    sent: int = 0
-    received: int = 0
-    late: int = 0
-    """Replies taken after their tick's window."""
-    missed: int = 0
-    """Motor-ticks with no reply inside the window."""
-    unknown_id: int = 0
-    bad_length: int = 0
-    send_errors: int = 0
-
-    def as_dict(self) -> dict[str, int]:
-        """Name → count."""
-        return asdict(self)
-
-
-class _Bus:
-    """One opened channel, the motors on it, and its reply lookup table."""
-
-    def __init__(self, name: str, channel: str, motors: list[Motor]) -> None:
-        self.name = name
-        self.channel = channel
-        self.index = np.array([m.index for m in motors], dtype=np.intp)
-        self.rows = [m.index for m in motors]
-        self.motors = motors
-        self.messages = [can.Message(arbitration_id=m.can_id, data=bytes(8), is_extended_id=False)
-                         for m in motors]
-        self.route: dict[tuple[int, int], int] = {
-            key: m.index for m in motors for key in m.reply_keys()
-        }
-        # Arbitration id → 256 entries by byte 0 → motor index (-1: none): a reply is
-        # filed with two lookups, no search and no tuple built.
-        self.table: dict[int, list[int]] = {}
-        for (arb, byte0), i in self.route.items():
-            self.table.setdefault(arb, [-1] * 256)[byte0] = i
-        self.bus: can.BusABC | None = None
-        self.fd = -1
-        """The bus's file descriptor (-1: it has none, e.g. python-can's virtual bus)."""
-        self.pending = 0
-        self.counts = BusCounters()
-        self.warned: set[object] = set()
+__all__ = ["KEEP_AT_MOST_S", "BusCounters", "Counters", "MitCanHardware"]
 
 
 class MitCanHardware:
@@ -148,13 +84,13 @@ class MitCanHardware:
         self.state.has_imu = False
         self.counters = Counters()
         tag = f"bar-sim-{os.getpid()}-{id(self):x}"
-        self._buses: list[_Bus] = []
+        self._buses: list[Bus] = []
         sim_channels: dict[str, str] = {}
         for name in spec.buses():
             channel = f"{tag}-{name}" if spec.simulated(name) else name
             if spec.simulated(name):
                 sim_channels[name] = channel
-            self._buses.append(_Bus(name, channel, [m for m in motors if m.bus == name]))
+            self._buses.append(Bus(name, channel, [m for m in motors if m.bus == name]))
         self.sim: SimulatedMotors | FirmwareProcesses | None = None
         if sim_channels and spec.simulation.process:
             self.sim = FirmwareProcesses(motors, list(sim_channels), spec.simulation)
@@ -186,7 +122,7 @@ class MitCanHardware:
         self._running = False
         self._opened = False
         self._signals: dict[int, Any] = {}
-        self._keeper: _Keeper | None = None
+        self._keeper: Keeper | None = None
         self.exit_report = ""
         """What the last stop did (e.g. 'exit motor mode: 23 of 23 motors confirmed')."""
 
@@ -211,7 +147,7 @@ class MitCanHardware:
             out["max_temperature_c"] = float(finite.max())
         return out
 
-    def _send(self, b: _Bus, msg: can.Message) -> bool:
+    def _send(self, b: Bus, msg: can.Message) -> bool:
         assert b.bus is not None
         try:
             b.bus.send(msg, timeout=self._send_timeout)
@@ -224,12 +160,12 @@ class MitCanHardware:
         b.counts.sent += 1
         return True
 
-    def _warn_once(self, b: _Bus, key: object, fmt: str, *args: object) -> None:
+    def _warn_once(self, b: Bus, key: object, fmt: str, *args: object) -> None:
         if key not in b.warned:
             b.warned.add(key)
             log.warning(fmt + " (counted; further ones are not logged)", *args)
 
-    def _route(self, b: _Bus, msg: can.Message) -> int:
+    def _route(self, b: Bus, msg: can.Message) -> int:
         """File one received frame; the motor index, or -1 (counted and logged once)."""
         data = msg.data
         n = len(data)
@@ -247,7 +183,7 @@ class MitCanHardware:
                 return i
         return self._reject(b, msg)
 
-    def _reject(self, b: _Bus, msg: can.Message) -> int:
+    def _reject(self, b: Bus, msg: can.Message) -> int:
         """Count a frame that is no motor's reply."""
         if msg.is_error_frame:
             self.counters.error_frames += 1
@@ -272,7 +208,7 @@ class MitCanHardware:
                         "motor (id 0x%X, byte 0 0x%02X)", b.name, msg.arbitration_id, data[0])
         return -1
 
-    def _take(self, b: _Bus, want: NDArray[np.bool_] | None, timeout: float) -> bool:
+    def _take(self, b: Bus, want: NDArray[np.bool_] | None, timeout: float) -> bool:
         """Read one frame from ``b`` (waiting up to ``timeout``); False when none came."""
         assert b.bus is not None
         try:
@@ -297,7 +233,7 @@ class MitCanHardware:
         a bus without a descriptor is read on its own after them.
         """
         replied = self._replied
-        waiting: list[_Bus] = []
+        waiting: list[Bus] = []
         for b in self._buses:
             if b.bus is None:
                 continue
@@ -375,7 +311,7 @@ class MitCanHardware:
         self._running = True
         atexit.register(self.stop)
         self._catch_signals()
-        self._keeper = _Keeper(self)
+        self._keeper = Keeper(self)
         self._keeper.start()
 
     def _open(self) -> None:
@@ -602,64 +538,6 @@ class MitCanHardware:
         for sig, handler in self._signals.items():
             signal.signal(sig, handler)
         self._signals.clear()
-
-
-class _Keeper:
-    """Between ``start`` and the loop's first read or write, keep the motors answered.
-
-    The caller may take a while to tick after ``start`` (building the rest of the run, a
-    full garbage collection before gc is paused, a slow first import): firmware with a
-    CAN watchdog would take that silence for a dead master and leave motor mode, and the
-    first tick would find every motor faulted. A thread re-sends the zero-torque commands
-    the motors hold every :data:`KEEP_PERIOD_S` and takes their replies — for at most
-    :data:`KEEP_AT_MOST_S`, so that a caller that never ticks still lets the watchdog do
-    its job. The first read, write or stop ends it (and waits for it) before touching the
-    buses.
-    """
-
-    def __init__(self, hw: MitCanHardware) -> None:
-        self.hw = hw
-        self.sent = 0
-        self.lock = threading.Lock()
-        """Held while the keeper uses the buses (a read in the meantime waits for it)."""
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="mit-can-keeper", daemon=True)
-
-    def start(self) -> None:
-        """Start keeping."""
-        self._thread.start()
-
-    @property
-    def alive(self) -> bool:
-        """Whether the thread still runs."""
-        return self._thread.is_alive()
-
-    def stop(self) -> None:
-        """Stop and wait for the thread (idempotent)."""
-        self._stop.set()
-        if self._thread.is_alive():
-            self._thread.join()
-
-    def _run(self) -> None:
-        hw = self.hw
-        end = _now() + KEEP_AT_MOST_S
-        while not self._stop.wait(KEEP_PERIOD_S) and _now() < end:
-            with self.lock:
-                if self._stop.is_set():
-                    break
-                hw._replied[:] = False
-                hw._send_frames()
-                hw._collect(_now() + hw._window)
-                hw._written = True  # what the next read decodes is an answer to this
-                self.sent += 1
-        with self.lock:
-            hw._written = False  # the next read asks once more, so its state is fresh
-
-
-KEEP_PERIOD_S = 0.01
-"""How often the keeper re-sends the held commands (well inside any CAN watchdog)."""
-KEEP_AT_MOST_S = 5.0
-"""How long the keeper keeps the motors answered if the loop never ticks."""
 
 
 def _raise_exit(signum: int, frame: FrameType | None) -> None:
