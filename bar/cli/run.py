@@ -26,7 +26,7 @@ from bar.input import GamepadPublisher, KeyboardIntents
 from bar.input.keyboard import help_line
 from bar.runtime import ControlLoop, WallClock, build_stack
 from bar.runtime.pacer import Pacer, RealtimeReport, request_realtime
-from bar.runtime.run_summary import RunRecorder, finish_session, start_lines
+from bar.runtime.run_summary import RunRecorder, finish_session, shift_script, start_lines
 from bar.runtime.script import ScriptRunner, parse_script
 from bar.runtime.stack import Stack, make_hardware
 from bar.runtime.wall import WallClockRun, WallRunResult, freeze_heap
@@ -166,6 +166,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         freeze_heap()  # the long full collection happens before any motor is enabled
         loop.start()
+        if runner is not None:  # script times count from here, as --duration does
+            runner.events = shift_script(runner.events, stack.clock.now())
         _say(f"{stack.clock.now():8.3f} s  start in {stack.mode_manager.state}: "
              f"{', '.join(stack.manager.active_controllers())}")
         if keyboard is not None:

@@ -23,11 +23,12 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from bar.runtime.pacer import RealtimeReport
-from bar.runtime.script import ScriptRunner
+from bar.runtime.script import ScriptEvent, ScriptRunner
 from bar.runtime.stack import Stack
 from bar.runtime.wall import WallRunResult
 
@@ -158,6 +159,16 @@ def verdict(summary: dict[str, Any], scripted: bool) -> tuple[str, int]:
 def write_summary(path: str, summary: dict[str, Any]) -> None:
     """Write the summary as JSON (an OSError is the caller's to report)."""
     Path(path).write_text(json.dumps(summary, indent=2, default=str) + "\n")
+
+
+def shift_script(events: list[ScriptEvent], t0: float) -> list[ScriptEvent]:
+    """The script with its times counted from ``t0`` (when the loop started ticking).
+
+    Bringing motors up takes a while (a firmware process to start, enter-motor-mode tries),
+    more on a loaded machine: a script counted from when the stack was built would fire
+    its first actions all at once.
+    """
+    return [replace(e, t=e.t + t0) for e in events]
 
 
 def start_lines(stack: Stack) -> list[str]:
