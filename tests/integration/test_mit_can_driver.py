@@ -306,3 +306,13 @@ def test_frames_are_counted_per_bus() -> None:
     assert sum(c["sent"] for c in per_bus.values()) == h.counters.frames_sent
     assert sum(c["received"] for c in per_bus.values()) == h.counters.frames_received
     assert sum(c["missed"] for c in per_bus.values()) == h.counters.missed_replies
+
+
+def test_after_stop_the_firmware_processes_say_how_they_were_left() -> None:
+    h = make()
+    h.start()
+    assert h.sim is not None and len(h.sim.enabled()) == 4
+    h.sim.motor("j1").silent = True  # cannot be told to leave motor mode
+    h.stop()
+    assert h.sim.enabled() == ["j1"]
+    assert "3 confirmed; no answer from j1" in h.exit_report

@@ -111,6 +111,7 @@ def serve(bus_fd: int, ctl_fd: int) -> int:
     poll.register(bus_fd, select.POLLIN)
     poll.register(ctl_fd, select.POLLIN)
     ch._last = time.perf_counter()
+    plugged = True
     try:
         while True:
             events = poll.poll(50)
@@ -125,19 +126,28 @@ def serve(bus_fd: int, ctl_fd: int) -> int:
                     except ValueError as exc:
                         answer = ("value_error", str(exc))
                     ctl.sendall(pickle.dumps(answer))
-                elif fd == bus_fd:
-                    msg = bus.recv(0.0)
-                    while msg is not None:
-                        batch.append(msg)
+                elif fd == bus_fd and plugged:
+                    try:
                         msg = bus.recv(0.0)
+                        while msg is not None:
+                            batch.append(msg)
+                            msg = bus.recv(0.0)
+                    except can.CanError:
+                        # The driver closed the bus: unplugged. Stay to tell the driver
+                        # how the motors were left; the control socket's end exits.
+                        plugged = False
+                        poll.unregister(bus_fd)
             with ch.lock:
                 now = time.perf_counter()
                 ch.hear(batch, now)
                 ch.advance(now)
                 replies = ch.handle(batch) if batch else []
             for reply in replies:
-                bus.send(reply)
-    except (can.CanError, OSError, BrokenPipeError):
+                try:
+                    bus.send(reply)
+                except can.CanError:
+                    break
+    except (OSError, BrokenPipeError):
         return 0  # the driver is gone
     finally:
         with contextlib.suppress(Exception):

@@ -138,6 +138,8 @@ class FirmwareProcess:
         self._ctl: socket.socket | None = None
         self._driver_end: socket.socket | None = None
         self._queued: list[tuple[Any, ...]] = []
+        self.final_enabled: list[bool] = []
+        """Which motors were in motor mode when the process was stopped."""
         self._child_fds: tuple[socket.socket, socket.socket] | None = None
 
     def prepare(self) -> tuple[int, int]:
@@ -213,7 +215,10 @@ class FirmwareProcess:
         self.dead = True
 
     def stop(self) -> None:
-        """Close the sockets (the child exits on end of file)."""
+        """Note which motors are in motor mode, close the sockets (the child then exits)."""
+        if self.alive:
+            with contextlib.suppress(HardwareError, OSError):
+                self.final_enabled = list(self.request("all"))
         for sock in (self._ctl, self._driver_end, *(self._child_fds or ())):
             if sock is not None:
                 sock.close()
@@ -270,12 +275,12 @@ class FirmwareProcesses:
         return out
 
     def enabled(self) -> list[str]:
-        """Joints whose motor is in motor mode (processes that died count as none)."""
+        """Joints whose motor is in motor mode (after stop: when it stopped; a process
+        that was killed counts as none)."""
         out: list[str] = []
         for p in self.processes.values():
-            if p.alive:
-                states = p.request("all")
-                out += [m.joint for m, on in zip(p.motor_list, states, strict=True) if on]
+            states = p.request("all") if p.alive else p.final_enabled  # after stop: as left
+            out += [m.joint for m, on in zip(p.motor_list, states, strict=False) if on]
         return out
 
     def start(self) -> None:
