@@ -32,7 +32,7 @@ from bar.runtime.script import ScriptEvent, ScriptRunner
 from bar.runtime.stack import Stack
 from bar.runtime.wall import WallRunResult
 
-EXIT_NOT_AS_ASKED = 3
+EXIT_NOT_AS_ASKED = 4
 """Exit status of a session that ran but did not do what its script asked."""
 
 

@@ -34,7 +34,7 @@ def bar_run(*args: str, timeout: float = 60.0) -> subprocess.CompletedProcess[st
 def test_the_operators_session_on_simulated_motors() -> None:
     r = bar_run(str(CONFIG), "--script", SESSION, "--duration", "15")
     out = r.stdout
-    assert r.returncode == 3, out + r.stderr  # the early start_locomotion was refused
+    assert r.returncode == 4, out + r.stderr  # the early start_locomotion was refused
     assert "on mit_can (4 buses, 23 motors, simulated motors on virtual buses) at 500 Hz" in out
     assert re.search(r"start in zero_torque: joint_state_broadcaster, zero_torque_controller",
                      out)
