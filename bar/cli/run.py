@@ -22,6 +22,7 @@ from typing import Any
 
 from bar.cli.args import positive_seconds
 from bar.cli.console import Console, console_for, log_to
+from bar.cli.outputs import check_output
 from bar.cli.stops import STOPS, exit_code, signal_name
 from bar.controllers import StandbyController
 from bar.errors import BarError
@@ -33,9 +34,10 @@ from bar.record.live import LiveServer
 from bar.ros2.bridge import start_ros2
 from bar.runtime import ControlLoop, WallClock, build_stack
 from bar.runtime.pacer import Pacer, RealtimeReport, request_realtime
+from bar.runtime.run_summary import RunRecorder, finish_session, shift_script, start_lines
 from bar.runtime.script import ScriptRunner, parse_script
 from bar.runtime.stack import Stack, make_hardware
-from bar.runtime.wall import WallClockRun, WallRunResult
+from bar.runtime.wall import WallClockRun, WallRunResult, freeze_heap
 from bar.validation import load_validated
 
 
@@ -63,6 +65,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--ros2", action="store_true",
                    help="put the stack on the ROS 2 graph (needs bar[ros2]; docs/ros2.md)")
     p.add_argument("--cpu", type=int, help="CPU to pin the loop to (default: the last one)")
+    p.add_argument("--summary", metavar="FILE.json",
+                   help="write what the session did as JSON (transitions, rate, jitter, "
+                   "faults, per-bus frame counters, host tuning)")
     p.set_defaults(run=run)
 
 
@@ -104,11 +109,7 @@ class _Printer:
                 self.say(f"{t:8.3f} s  safety ok")
             else:
                 self.say(f"{t:8.3f} s  safety fault: {status.message}")
-                hw = self.stack.hardware.state
-                for name, bad, message in zip(self.stack.hardware.joint_names, hw.motor_fault,
-                                              hw.motor_fault_message, strict=False):
-                    if bad and message:
-                        self.say(f"{t:8.3f} s    motor {name}: {message}")
+                # Each motor's own fault is printed once by RunRecorder, when it begins.
         self._status = status
         sb = self.standby
         if sb is not None:
@@ -177,6 +178,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace, err: Console) -> int:
+    if args.summary:  # before any motor moves, as bar sim does (docs/cli.md)
+        check_output(args.summary, "summary")
     script = parse_script(args.script) if args.script else []
     report = load_validated(args.config)
     loaded = report.loaded
@@ -219,7 +222,10 @@ def _run(args: argparse.Namespace, err: Console) -> int:
                 _say(f"live: Foxglove on {live.url}")
             if ros2 is not None:
                 _say(f"ros2: node {ros2.spec.node_name} on the ROS 2 graph (docs/ros2.md)")
+            freeze_heap()  # the long full collection happens before any motor is enabled
             loop.start()
+            if runner is not None:  # script times count from here, as --duration does
+                runner.events = shift_script(runner.events, stack.clock.now())
             _say(f"{stack.clock.now():8.3f} s  start in {stack.mode_manager.state}: "
                  f"{', '.join(stack.manager.active_controllers())}")
             if keyboard is not None:
@@ -227,9 +233,17 @@ def _run(args: argparse.Namespace, err: Console) -> int:
                 _say(f"keys: {help_line()}")
             if gamepad is not None:
                 gamepad.start()
+            for line in start_lines(stack):
+                _say(line)
             printer = _Printer(stack, runner, _say)
+            recorder = RunRecorder(stack, _say)
             pacer = Pacer(loop.period)
-            result = WallClockRun(loop, pacer, args.duration, after_tick=printer,
+
+            def after_tick(t: float) -> None:
+                printer(t)
+                recorder(t)
+
+            result = WallClockRun(loop, pacer, args.duration, after_tick=after_tick,
                                   interrupt=STOPS.reason).run()
         finally:
             if STOPS.requested():
@@ -250,9 +264,10 @@ def _run(args: argparse.Namespace, err: Console) -> int:
     assert result is not None
     for line in _report(stack, result):
         _say(line)
-    if STOPS.first is not None:
-        return exit_code(STOPS.first)
-    return 130 if result.reason == "interrupted" else 0
+    forced = exit_code(STOPS.first) if STOPS.first is not None else (
+        130 if result.reason == "interrupted" else None)
+    return finish_session(stack, result, recorder, runner, realtime, args.summary, _say,
+                          forced)
 
 
 def _banner(stack: Stack, config: str) -> str:

@@ -1,7 +1,8 @@
 """A stack on the wall clock: the control loop paced by a :class:`~bar.runtime.pacer.Pacer`.
 
 :class:`WallClockRun` ticks a started :class:`~bar.runtime.loop.ControlLoop` until the
-operator quits, ``duration`` seconds of control time have passed, or Ctrl-C; after every
+operator quits, ``duration`` seconds have passed since the loop started ticking (hardware
+start-up, e.g. motors entering motor mode, is not counted), or Ctrl-C; after every
 tick it calls ``after_tick`` (``bar run`` prints transitions there, outside the tick) and
 once a second publishes :class:`~bar.msgs.DiagnosticArray` on
 ``/diagnostics``. Garbage collection is paused for the whole run (:func:`gc_paused`).
@@ -10,6 +11,7 @@ Stopping the hardware is the caller's job, in a ``finally``.
 
 from __future__ import annotations
 
+import gc
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -26,6 +28,18 @@ class WallRunResult:
     reason: str
     """``quit`` (the operator), ``duration``, or ``interrupted`` (Ctrl-C)."""
     stats: PacerStats
+
+
+def freeze_heap() -> None:
+    """Collect and freeze what exists, before the hardware starts.
+
+    :func:`gc_paused` begins with a full collection, which holds the interpreter for as
+    long as the heap is big (100s of ms in a large process). Done after motors entered
+    motor mode, it would starve the driver's keep-alive and let their CAN watchdogs run
+    out. After this, that collection only looks at what was made since.
+    """
+    gc.collect()
+    gc.freeze()
 
 
 class WallClockRun:
@@ -55,12 +69,14 @@ class WallClockRun:
         """Run until quit, duration or Ctrl-C (the loop is started if it was not)."""
         loop = self.loop
         if not loop._started:
+            freeze_heap()
             loop.start()
         clock = loop.stack.clock
         pacer = self.pacer
         next_diagnostics = clock.now() + self.diagnostics_period
         reason = "duration"
         self.diagnostics(clock.now())  # warm up (numpy's first percentile is slow)
+        end = None if self.duration is None else clock.now() + self.duration
         self._overruns_seen = 0
         with gc_paused():
             pacer.start()
@@ -73,7 +89,7 @@ class WallClockRun:
                         reason = stop
                         break
                     t = clock.now()
-                    if self.duration is not None and t >= self.duration:
+                    if end is not None and t >= end:
                         break
                     loop.tick()
                     if self.after_tick is not None:

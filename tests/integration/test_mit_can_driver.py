@@ -131,8 +131,12 @@ def test_error_states_and_over_temperature_are_faults(hw: MitCanHardware) -> Non
     hw.sim.motor("j3").set_error(0xA)
     hw.sim.motor("j1").set_error(2)
     assert tick.until(pd(0.0), lambda: bool(hw.state.motor_fault[[1, 3]].all()))
-    assert hw.state.motor_fault_message[3] == "reports overcurrent"
-    assert hw.state.motor_fault_message[1] == "reports over-current"
+    assert hw.state.motor_fault_message[3] == "reports overcurrent (Damiao state 0xA)"
+    assert hw.state.motor_fault_message[1] == "reports over-current (CubeMars error 2)"
+    # Each change of a motor's fault is recorded once, naming joint, bus, id and model.
+    events = [e.line() for e in hw.faults.history]
+    assert "motor fault: j3 (can1 id 0x02 DM4340): reports overcurrent (Damiao state 0xA)" in events
+    assert len([e for e in events if e.startswith("motor fault: j3")]) == 1
     hw.sim.motor("j0").overheat(85.0)  # above bar's 80 °C, below the firmware's trip
     assert tick.until(pd(0.0), lambda: bool(hw.state.motor_fault[0]))
     assert hw.state.motor_fault_message[0] == "temperature 85 °C, limit 80 °C"
@@ -156,7 +160,9 @@ def test_stop_exits_motor_mode_on_every_motor() -> None:
     h.write(pd(0.0), 1.0)  # after stop: ignored, no exception
 
 
-def test_bad_frames_are_counted_and_the_driver_carries_on(hw: MitCanHardware) -> None:
+def test_bad_frames_are_counted_and_the_driver_carries_on() -> None:
+    hw = make(simulation={"process": False})  # a third sender joins python-can's virtual bus
+    hw.start()
     tick = Ticker(hw)
     other = can.Bus(interface="virtual", channel=hw.channel_of("can0"))
     try:
@@ -168,8 +174,11 @@ def test_bad_frames_are_counted_and_the_driver_carries_on(hw: MitCanHardware) ->
         assert tick.until(pd(0.0), lambda: hw.counters.unknown_id >= 3)
     finally:
         other.shutdown()
+        hw.stop()
     assert hw.counters.bad_length == 1
     assert hw.counters.unknown_id == 3
+    can0 = hw.bus_counters()["can0"]
+    assert (can0["bad_length"], can0["unknown_id"]) == (1, 3)
     assert not hw.state.motor_fault.any()
 
 
@@ -252,8 +261,58 @@ def test_the_firmware_watchdog_when_the_master_goes_quiet() -> None:
         assert not h.sim.motor("j0").enabled  # Damiao: out of motor mode, state D
         msgs = h.state.motor_fault_message
         # At once every motor was silent too long; then their replies say what happened.
-        assert tick.until(pd(0.2), lambda: msgs[0] == msgs[3] == "reports communication lost"
+        lost = "reports communication lost (Damiao state 0xD)"
+        assert tick.until(pd(0.2), lambda: msgs[0] == msgs[3] == lost
                           and not h.state.motor_fault[[1, 2]].any())
         assert h.sim.motor("j2").last_command[2] == pytest.approx(30.0 / 4, rel=0.01)
     finally:
         h.stop()
+
+
+def test_the_motors_stay_answered_until_the_first_tick_and_its_state_is_fresh() -> None:
+    # A watchdog much shorter than the pause below: only the keeper can keep them in motor mode.
+    h = make(simulation={"can_timeout_ms": 60.0})
+    h.start()
+    try:
+        assert h.sim is not None
+        time.sleep(0.4)  # the caller is slow to tick (a collection, imports, printing)
+        h.read(5.0)
+        assert not h.state.motor_fault.any(), list(h.state.motor_fault_message)
+        assert sorted(h.sim.enabled()) == ["j0", "j1", "j2", "j3"]
+        assert np.all(h.state.last_update == 5.0)
+        h.write(pd(0.0), 5.0)  # the loop's first write ends the keeper
+        assert h._keeper is None
+        h.read(6.0)  # the answers to that write
+        time.sleep(0.4)  # a loop that stops ticking: now the watchdog does its job
+        sent = h.counters.frames_sent
+        h.read(7.0)  # ...and a read with no write since the last one asks once more
+        assert h.counters.frames_sent == sent + 4
+        assert np.all(h.state.last_update == 7.0)
+        assert h.state.motor_fault_message[0] == "reports communication lost (Damiao state 0xD)"
+    finally:
+        h.stop()
+
+
+def test_frames_are_counted_per_bus() -> None:
+    h = make()
+    h.start()
+    try:
+        tick = Ticker(h)
+        tick.until(pd(0.0), lambda: h.counters.frames_received > 40)
+    finally:
+        h.stop()
+    per_bus = h.bus_counters()
+    assert sorted(per_bus) == ["can0", "can1"]
+    assert sum(c["sent"] for c in per_bus.values()) == h.counters.frames_sent
+    assert sum(c["received"] for c in per_bus.values()) == h.counters.frames_received
+    assert sum(c["missed"] for c in per_bus.values()) == h.counters.missed_replies
+
+
+def test_after_stop_the_firmware_processes_say_how_they_were_left() -> None:
+    h = make()
+    h.start()
+    assert h.sim is not None and len(h.sim.enabled()) == 4
+    h.sim.motor("j1").silent = True  # cannot be told to leave motor mode
+    h.stop()
+    assert h.sim.enabled() == ["j1"]
+    assert "3 confirmed; no answer from j1" in h.exit_report
