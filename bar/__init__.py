@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import importlib
 
+from bar.version import __version__
+
 TYPE_CHECKING = False  # not typing's: importing typing costs ~10 ms before the handlers
 if TYPE_CHECKING:
     from typing import Any
@@ -20,7 +22,6 @@ if TYPE_CHECKING:
     from bar.errors import BarError, ConfigError, HardwareError, Location, Problem
     from bar.runtime import ControlLoop, Stack, build_stack
 
-__version__ = "0.1.0"
 
 _HOME = {
     "LoadedConfig": "bar.config",

@@ -80,7 +80,7 @@ def build_parser(only: str | None = None, *, every: bool = True) -> argparse.Arg
     """
     import importlib
 
-    from bar import __version__
+    from bar.version import __version__
 
     parser = argparse.ArgumentParser(
         prog="bar", description="Statechart-driven controllers for MIT-mode humanoids."

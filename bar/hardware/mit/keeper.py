@@ -4,10 +4,23 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import TYPE_CHECKING
+from typing import Any, Protocol
 
-if TYPE_CHECKING:
-    from bar.hardware.mit.driver import MitCanHardware
+import numpy as np
+from numpy.typing import NDArray
+
+
+class KeptBuses(Protocol):
+    """What the keeper uses of the driver (:class:`~bar.hardware.mit.driver.MitCanHardware`):
+    a protocol, so this module needs no import of the driver that imports it."""
+
+    _replied: NDArray[np.bool_]
+    _window: float
+    _written: bool
+
+    def _send_frames(self) -> Any: ...
+
+    def _collect(self, deadline: float) -> Any: ...
 
 KEEP_PERIOD_S = 0.01
 """How often the keeper re-sends the held commands (well inside any CAN watchdog)."""
@@ -29,7 +42,7 @@ class Keeper:
     buses.
     """
 
-    def __init__(self, hw: MitCanHardware) -> None:
+    def __init__(self, hw: KeptBuses) -> None:
         self.hw = hw
         self.sent = 0
         self.lock = threading.Lock()
@@ -67,8 +80,3 @@ class Keeper:
         with self.lock:
             hw._written = False  # the next read asks once more, so its state is fresh
 
-
-KEEP_PERIOD_S = 0.01
-"""How often the keeper re-sends the held commands (well inside any CAN watchdog)."""
-KEEP_AT_MOST_S = 5.0
-"""How long the keeper keeps the motors answered if the loop never ticks."""
