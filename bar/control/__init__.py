@@ -20,7 +20,7 @@ from bar.control.interfaces import (
     interface_name,
 )
 from bar.control.limits import CommandLimiter, JointLimits
-from bar.control.manager import ControllerManager
+from bar.control.manager import ControllerManager, MeasuredState
 from bar.control.registry import ENTRY_POINT_GROUP, ControllerRegistry, UnknownControllerType
 from bar.control.results import (
     ControllerInfo,
@@ -29,6 +29,7 @@ from bar.control.results import (
     Strictness,
     SwitchResult,
 )
+from bar.control.switching import SwitchPlan
 
 __all__ = [
     "COMMAND_INTERFACES",
@@ -50,8 +51,10 @@ __all__ = [
     "InterfaceTable",
     "JointLimits",
     "LifecycleState",
+    "MeasuredState",
     "ReturnType",
     "Strictness",
+    "SwitchPlan",
     "SwitchResult",
     "UnknownControllerType",
     "all_command_interfaces",

@@ -2,7 +2,13 @@
 
 ros2_control's semantics, in one thread. ``switch_controller`` is called from the control
 thread between two ``update()`` calls (by the mode manager) and takes effect at once, so
-its result is exact: what failed and why, nothing half-done under STRICT. Each controller
+its result is exact: what failed and why, nothing half-done under STRICT. It is two steps
+a caller may also take apart: :meth:`~ControllerManager.plan_switch` checks and changes
+nothing (a statechart validator asks it), :meth:`~ControllerManager.commit` carries the
+plan out. :meth:`~ControllerManager.go_soft` is the one way to leave stiff controllers in
+an emergency, and :meth:`~ControllerManager.read` fills the state table from the
+hardware's measurement at the start of every tick (ros2_control's resource manager role).
+Each controller
 runs every k-th manager cycle (its ``update_rate``); command interfaces that no active
 controller holds are written as zero torque every cycle, and every command leaves through
 :class:`CommandLimiter`. Failures in ``update()`` are handled by
@@ -14,7 +20,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -27,7 +33,14 @@ from bar.control.controller import (
     ReturnType,
 )
 from bar.control.fallback import FallbackHandler
-from bar.control.interfaces import COMMAND_INTERFACES, InterfaceTable, Loan
+from bar.control.interfaces import (
+    COMMAND_INTERFACES,
+    EFFORT,
+    POSITION,
+    VELOCITY,
+    InterfaceTable,
+    Loan,
+)
 from bar.control.limits import CommandLimiter, JointLimits
 from bar.control.registry import ControllerRegistry
 from bar.control.results import (
@@ -38,17 +51,32 @@ from bar.control.results import (
     SwitchResult,
 )
 from bar.control.switching import (
-    CONFIGURED,
     ControllerEntry,
-    command_conflicts,
+    SwitchPlan,
     fallback_of_active,
-    fallbacks_problem,
+    plan_switch,
     rate_divisor,
 )
 from bar.errors import BarError
 from bar.transport import Bus
 
 log = logging.getLogger(__name__)
+
+
+def _same_view(a: NDArray[np.float64], b: NDArray[np.float64]) -> bool:
+    """Whether ``a`` and ``b`` are the same elements of memory, in the same order."""
+    return bool(a.__array_interface__["data"][0] == b.__array_interface__["data"][0]
+                and a.shape == b.shape and a.strides == b.strides)
+
+
+class MeasuredState(Protocol):
+    """What :meth:`ControllerManager.read` copies from (a backend's ``HardwareState``)."""
+
+    position: NDArray[np.float64]
+    velocity: NDArray[np.float64]
+    effort: NDArray[np.float64]
+    stacked: NDArray[np.float64] | None
+    """(3, n) with position, velocity, effort as its rows, when they are its views."""
 
 
 class ControllerManager:
@@ -88,6 +116,43 @@ class ControllerManager:
         """Every fallback so far, oldest first."""
         self.commands_finite = True
         """Whether the last cycle's commands were all finite before the limiter."""
+        self._generation = 0
+        """Counts changes to controllers' states: a plan made before the last one is stale."""
+        states = self.table.states
+        self._state_columns = (states[:, POSITION], states[:, VELOCITY], states[:, EFFORT])
+        self._read_bound: tuple[object, ...] = ()
+        self._read_all: NDArray[np.float64] | None = None
+
+    # ------------------------------------------------------------------- read
+    def read(self, state: MeasuredState) -> None:
+        """Copy the hardware's measured position, velocity and effort into the state table.
+
+        ros2_control's resource manager does this before every update; here the control
+        loop calls it right after ``hardware.read()``. No allocation per call: the copy goes
+        into the preallocated table, in one ``np.copyto`` when the three arrays are rows of
+        the backend's ``stacked`` buffer (checked again only when the arrays change).
+        """
+        p, v, e, stacked = state.position, state.velocity, state.effort, state.stacked
+        bound = self._read_bound
+        if not bound or p is not bound[0] or v is not bound[1] or e is not bound[2] \
+                or stacked is not bound[3]:
+            self._bind_read(p, v, e, stacked)
+        if self._read_all is not None:
+            np.copyto(self.table.states, self._read_all)
+        else:
+            pos, vel, eff = self._state_columns
+            np.copyto(pos, p)
+            np.copyto(vel, v)
+            np.copyto(eff, e)
+
+    def _bind_read(self, p: NDArray[np.float64], v: NDArray[np.float64],
+                   e: NDArray[np.float64], stacked: NDArray[np.float64] | None) -> None:
+        self._read_all = None
+        if stacked is not None and stacked.shape == (3, len(self.table.joint_names)):
+            rows = stacked
+            if all(a.base is rows and _same_view(a, rows[i]) for i, a in enumerate((p, v, e))):
+                self._read_all = rows.T  # made once here, so a read allocates nothing
+        self._read_bound = (p, v, e, stacked)
 
     # ----------------------------------------------------------------- loading
     def load_controller(
@@ -153,6 +218,7 @@ class ControllerManager:
             divisor=divisor,
         )
         self._next_order += 1
+        self._generation += 1
         return controller
 
     def configure_controller(self, name: str) -> ReturnType:
@@ -221,6 +287,7 @@ class ControllerManager:
             log.warning("unload_controller: %s failed to clean up; unloading it anyway", name)
         entry.controller.lifecycle_state = LifecycleState.FINALIZED
         del self._entries[name]
+        self._generation += 1
         return ReturnType.OK
 
     def _removal_problem(self, entry: ControllerEntry) -> str:
@@ -268,66 +335,104 @@ class ControllerManager:
         self._fallback_listeners.append(listener)
 
     # --------------------------------------------------------------- switching
+    def plan_switch(
+        self,
+        activate: Sequence[str] = (),
+        deactivate: Sequence[str] = (),
+        strictness: Strictness = Strictness.STRICT,
+    ) -> SwitchPlan:
+        """What ``switch_controller`` would do, and every problem; changes nothing.
+
+        No lifecycle hook is called and no state, loan or claim changes: a statechart
+        validator asks this, and the transition's action commits it.
+        """
+        return plan_switch(self._entries, self._active, activate, deactivate, strictness,
+                           self._cell_name, self._generation)
+
+    def commit(self, plan: SwitchPlan) -> SwitchResult:
+        """Carry ``plan`` out: deactivate, then activate, as ``switch_controller``.
+
+        A plan made before the manager last changed (another switch, a fallback, a
+        lifecycle call, or a plan made by hand) is planned again from its request first,
+        so a commit never acts on stale checks. An activation that fails here (its
+        ``on_activate`` errs) fails the switch; under STRICT what was done is rolled back.
+        """
+        if plan.generation != self._generation:
+            plan = self.plan_switch(plan.requested_activate, plan.requested_deactivate,
+                                    plan.strictness)
+        if not plan.accepted:
+            return SwitchResult(False, errors=plan.errors)
+        errors = list(plan.errors)
+        to_deactivate = [self._entries[name] for name in plan.deactivate]
+        for entry in to_deactivate:
+            self._deactivate(entry)
+        activated: list[str] = []
+        for name in plan.activate:
+            entry = self._entries[name]
+            if self._activate(entry):
+                activated.append(entry.name)
+                continue
+            errors.append(f"{entry.name} failed to activate: {entry.last_error}")
+            if plan.strictness is Strictness.STRICT:
+                self._roll_back(activated, to_deactivate)
+                return SwitchResult(False, errors=tuple(errors))
+        return SwitchResult(not errors, tuple(activated), plan.deactivate, tuple(errors))
+
     def switch_controller(
         self,
         activate: Sequence[str] = (),
         deactivate: Sequence[str] = (),
         strictness: Strictness = Strictness.STRICT,
     ) -> SwitchResult:
-        """Deactivate, then activate. Interface conflicts fail under both strictness levels.
+        """Deactivate, then activate: :meth:`plan_switch`, then :meth:`commit`.
 
-        So does a name to activate that no controller has, as in current ros2_control: a
-        typo must not leave only the deactivation done (the robot limp). BEST_EFFORT drops
-        every other problem (unknown or inactive names to deactivate, controllers that are
-        unconfigured, already active or lack their fallbacks) and does the rest.
+        Interface conflicts fail under both strictness levels, and so does a name to
+        activate that no controller has, as in current ros2_control: a typo must not leave
+        only the deactivation done (the robot limp). BEST_EFFORT drops every other problem
+        (unknown or inactive names to deactivate, controllers that are unconfigured, already
+        active or lack their fallbacks) and does the rest.
         """
-        errors: list[str] = []
-        unknown: list[str] = []
-        to_deactivate: list[ControllerEntry] = []
-        to_activate: list[ControllerEntry] = []
-        for name in deactivate:
-            entry = self._entries.get(name)
-            if entry is None:
-                errors.append(f"cannot deactivate {name!r}: no such controller")
-            elif entry.state is not LifecycleState.ACTIVE:
-                errors.append(f"cannot deactivate {name}: it is not active")
-            elif entry not in to_deactivate:
-                to_deactivate.append(entry)
-        for name in activate:
-            entry = self._entries.get(name)
-            if entry is None:
-                unknown.append(f"cannot activate {name!r}: no such controller")
-                errors.append(unknown[-1])
-                continue
-            state = entry.state
-            if state is LifecycleState.ACTIVE and entry not in to_deactivate:
-                errors.append(f"cannot activate {name}: it is already active")
-            elif state not in CONFIGURED:
-                errors.append(f"cannot activate {name}: it is {state.value}, not configured")
-            elif problem := fallbacks_problem(entry, self._entries):
-                errors.append(f"cannot activate {name}: {problem}")
-            elif entry not in to_activate:
-                to_activate.append(entry)
-        if errors and (strictness is Strictness.STRICT or unknown):
-            return SwitchResult(False, errors=tuple(errors))
+        return self.commit(self.plan_switch(activate, deactivate, strictness))
 
-        conflicts = command_conflicts(to_activate, to_deactivate, self._active, self._cell_name)
-        if conflicts:
-            return SwitchResult(False, errors=tuple(errors + conflicts))
+    def mode_controllers(self) -> list[str]:
+        """Active controllers that hold command interfaces, in update order."""
+        return [e.name for e in self._active if e.command_mask.any()]
 
-        deactivated = [e.name for e in to_deactivate]
-        for entry in to_deactivate:
-            self._deactivate(entry)
-        activated: list[str] = []
-        for entry in to_activate:
-            if self._activate(entry):
-                activated.append(entry.name)
-                continue
-            errors.append(f"{entry.name} failed to activate: {entry.last_error}")
-            if strictness is Strictness.STRICT:
-                self._roll_back(activated, to_deactivate)
-                return SwitchResult(False, errors=tuple(errors))
-        return SwitchResult(not errors, tuple(activated), tuple(deactivated), tuple(errors))
+    def go_soft(self, reason: str, candidates: Sequence[str]) -> str:
+        """Leave every stiff controller now; return the soft one holding, or '' (limp).
+
+        ``candidates`` are soft controllers, preferred first (the chart's error-state
+        controller, then its initial state's). The order, one rule for every caller:
+
+        1. the only active mode controller is a candidate already: nothing changes;
+        2. else each candidate in turn, STRICT: activate it (unless it is active) and
+           deactivate every other mode controller; the first that succeeds holds (a
+           failed attempt is rolled back, so the next one starts from the same place);
+        3. else every mode controller is deactivated (BEST_EFFORT) and the joints go
+           limp: unclaimed command interfaces are written as zero torque.
+
+        Never leaves a stiff controller running. Rare path: it logs what it did.
+        """
+        active = self.mode_controllers()
+        if len(active) == 1 and active[0] in candidates:
+            return active[0]
+        for candidate in candidates:
+            active = self.mode_controllers()
+            result = self.switch_controller(
+                activate=[] if candidate in active else [candidate],
+                deactivate=[c for c in active if c != candidate],
+                strictness=Strictness.STRICT,
+            )
+            if result.ok:
+                log.critical("going soft (%s): %s holds", reason, candidate)
+                return candidate
+            log.error("going soft (%s): %s could not take over: %s", reason, candidate,
+                      result.message)
+        self.switch_controller(deactivate=self.mode_controllers(),
+                               strictness=Strictness.BEST_EFFORT)
+        log.critical("going soft (%s): no soft controller could take over; joints limp "
+                     "(active now: %s)", reason, self.active_controllers())
+        return ""
 
     def _cell_name(self, cell: NDArray[np.intp]) -> str:
         return f"{self.table.joint_names[int(cell[0])]}/{COMMAND_INTERFACES[int(cell[1])]}"
@@ -340,6 +445,7 @@ class ControllerManager:
                 log.error("rollback: %s could not be re-activated", entry.name)
 
     def _activate(self, entry: ControllerEntry) -> bool:
+        self._generation += 1
         ctrl = entry.controller
         entry.command_loan = Loan(self.table.commands, entry.command_claim)
         entry.state_loan = Loan(self.table.states, entry.state_claim)
@@ -361,6 +467,7 @@ class ControllerManager:
 
     def _deactivate(self, entry: ControllerEntry) -> None:
         # The controller is inactive afterwards even if its hook fails: its claims must go.
+        self._generation += 1
         self._call_hook(entry, "on_deactivate")
         entry.controller.lifecycle_state = LifecycleState.INACTIVE
         if entry in self._active:
@@ -387,6 +494,7 @@ class ControllerManager:
         ]
 
     def _call_hook(self, entry: ControllerEntry, hook: str) -> ReturnType:
+        self._generation += 1  # every lifecycle change goes through a hook
         try:
             result = getattr(entry.controller, hook)()
         except Exception as exc:

@@ -5,13 +5,15 @@ as masks over the interface table, its loans while active, its fallbacks and how
 runs. The functions here answer the questions both a requested switch and a fallback ask
 before anything changes: which interfaces clash, who holds the cells a controller needs,
 whether a controller's fallbacks are ready, and how many manager cycles one controller
-cycle lasts.
+cycle lasts. :func:`plan_switch` puts the checks of a requested switch together into a
+:class:`SwitchPlan`: what the switch would deactivate and activate and every problem,
+computed without changing anything (the manager's ``commit`` carries a plan out).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -19,6 +21,7 @@ from numpy.typing import NDArray
 
 from bar.control.controller import ControllerInterface, LifecycleState
 from bar.control.interfaces import Claim, Loan
+from bar.control.results import Strictness
 
 CONFIGURED = (LifecycleState.INACTIVE, LifecycleState.ACTIVE)
 
@@ -149,3 +152,109 @@ def command_conflicts(
         held[e.command_mask] = e.order
         owners[e.order] = e.name
     return problems
+
+
+@dataclass(frozen=True, slots=True)
+class SwitchPlan:
+    """What a switch request would do, computed without side effects.
+
+    ``accepted`` says whether a commit would carry it out at all; a refused plan (STRICT
+    with any problem, an unknown name to activate, or an interface conflict) would change
+    nothing. An accepted BEST_EFFORT plan may still list ``errors``: what it drops. ``ok``
+    is what the switch's result would say if every activation then succeeds.
+    """
+
+    activate: tuple[str, ...]
+    """What a commit would activate, in this order (after the deactivations)."""
+    deactivate: tuple[str, ...]
+    """What a commit would deactivate, in this order."""
+    strictness: Strictness
+    errors: tuple[str, ...] = ()
+    accepted: bool = True
+    requested_activate: tuple[str, ...] = ()
+    """The request as asked (a commit re-plans it if the manager changed since)."""
+    requested_deactivate: tuple[str, ...] = ()
+    generation: int = -1
+    """The manager's change counter when planned; -1 for a plan made by hand."""
+
+    @property
+    def ok(self) -> bool:
+        """Accepted, and nothing in the request is dropped."""
+        return self.accepted and not self.errors
+
+    @property
+    def message(self) -> str:
+        """One line for a human, worded as a :class:`SwitchResult` of the same switch."""
+        if self.ok:
+            return "switch planned: " + _describe(self.activate, self.deactivate)
+        return "switch refused: " + "; ".join(self.errors)
+
+
+def _describe(activate: Sequence[str], deactivate: Sequence[str]) -> str:
+    parts = []
+    if deactivate:
+        parts.append("deactivate " + ", ".join(deactivate))
+    if activate:
+        parts.append("activate " + ", ".join(activate))
+    return "; ".join(parts) or "nothing to do"
+
+
+def plan_switch(
+    entries: Mapping[str, ControllerEntry],
+    active: Sequence[ControllerEntry],
+    activate: Sequence[str],
+    deactivate: Sequence[str],
+    strictness: Strictness,
+    cell_name: Callable[[NDArray[np.intp]], str],
+    generation: int = -1,
+) -> SwitchPlan:
+    """Check a switch request against the manager's controllers; change nothing.
+
+    Interface conflicts refuse the plan under both strictness levels, and so does a name
+    to activate that no controller has, as in current ros2_control: a typo must not leave
+    only the deactivation done (the robot limp). BEST_EFFORT drops every other problem
+    (unknown or inactive names to deactivate, controllers that are unconfigured, already
+    active or lack their fallbacks) and keeps the rest.
+    """
+    errors: list[str] = []
+    unknown = False
+    to_deactivate: list[ControllerEntry] = []
+    to_activate: list[ControllerEntry] = []
+    for name in deactivate:
+        entry = entries.get(name)
+        if entry is None:
+            errors.append(f"cannot deactivate {name!r}: no such controller")
+        elif entry.state is not LifecycleState.ACTIVE:
+            errors.append(f"cannot deactivate {name}: it is not active")
+        elif entry not in to_deactivate:
+            to_deactivate.append(entry)
+    for name in activate:
+        entry = entries.get(name)
+        if entry is None:
+            unknown = True
+            errors.append(f"cannot activate {name!r}: no such controller")
+            continue
+        state = entry.state
+        if state is LifecycleState.ACTIVE and entry not in to_deactivate:
+            errors.append(f"cannot activate {name}: it is already active")
+        elif state not in CONFIGURED:
+            errors.append(f"cannot activate {name}: it is {state.value}, not configured")
+        elif problem := fallbacks_problem(entry, entries):
+            errors.append(f"cannot activate {name}: {problem}")
+        elif entry not in to_activate:
+            to_activate.append(entry)
+    refused = bool(errors) and (strictness is Strictness.STRICT or unknown)
+    if not refused:
+        conflicts = command_conflicts(to_activate, to_deactivate, active, cell_name)
+        refused = bool(conflicts)
+        errors += conflicts
+    return SwitchPlan(
+        activate=() if refused else tuple(e.name for e in to_activate),
+        deactivate=() if refused else tuple(e.name for e in to_deactivate),
+        strictness=strictness,
+        errors=tuple(errors),
+        accepted=not refused,
+        requested_activate=tuple(activate),
+        requested_deactivate=tuple(deactivate),
+        generation=generation,
+    )

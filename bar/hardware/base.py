@@ -1,8 +1,14 @@
 """The hardware boundary: a protocol every backend implements, and its state buffers.
 
-The loop calls ``read()`` at the start of every tick and ``write()`` at its end. A
-simulated backend also implements ``step(period)``, which the loop calls after ``write``
-to advance physics in lockstep with the controllers.
+The loop calls ``read()`` at the start of every tick and ``write()`` at its end. What a
+backend may do beyond that is one small runtime-checkable protocol each, which callers
+test with ``isinstance`` (once, not per tick) instead of probing attributes:
+
+* :class:`SimulatedHardware` — ``step(period)``, which the loop calls after ``write`` to
+  advance physics in lockstep with the controllers (and the stack picks a simulated clock);
+* :class:`HasDiagnostics` — ``diagnostics()``, values for ``/diagnostics``;
+* :class:`HasCounters` — ``counters``, events counted while running, printed at exit;
+* :class:`HasExitReport` — ``exit_report``, a line about the shutdown, printed at exit.
 """
 
 from __future__ import annotations
@@ -81,3 +87,35 @@ class SimulatedHardware(Hardware, Protocol):
 
     def step(self, period: float) -> None:
         """Advance physics by ``period`` seconds under the last written commands."""
+
+
+@runtime_checkable
+class HasDiagnostics(Protocol):
+    """Hardware that reports values for ``/diagnostics`` (published once a second)."""
+
+    def diagnostics(self) -> dict[str, float]:
+        """Name → value, e.g. frame counters and the motors' temperatures."""
+        ...
+
+
+@runtime_checkable
+class EventCounts(Protocol):
+    """Events a backend counted while running."""
+
+    def as_dict(self) -> dict[str, int]:
+        """Name → count."""
+        ...
+
+
+@runtime_checkable
+class HasCounters(Protocol):
+    """Hardware that counts events (frames sent, errors) and says so at exit."""
+
+    counters: EventCounts
+
+
+@runtime_checkable
+class HasExitReport(Protocol):
+    """Hardware with a line to print about its shutdown (empty: nothing to say)."""
+
+    exit_report: str

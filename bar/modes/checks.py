@@ -20,9 +20,8 @@ from dataclasses import dataclass
 
 from statemachine import StateChart
 
-from bar.control import SwitchResult
 from bar.errors import Problem
-from bar.modes.machine import ChartModel, build_machine_class
+from bar.modes.machine import AcceptingSwitcher, ChartModel, build_machine_class
 from bar.modes.spec import (
     ANY,
     EVENTS,
@@ -223,10 +222,9 @@ Relation = dict[tuple[str, str, GuardValues], str]
 def explore(chart: Chart) -> Relation:
     """Run the real machine on every reachable (state, event, guards); map to the next state."""
     cls = build_machine_class(chart, graph_checks=False)  # reported below, with lines
-    ok = SwitchResult(True)
 
     def fresh() -> tuple[StateChart, ChartModel]:
-        model = ChartModel(chart, lambda controller: ok)
+        model = ChartModel(chart, AcceptingSwitcher())
         return cls(model=model), model
 
     def leaf(machine: StateChart) -> str:

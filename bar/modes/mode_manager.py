@@ -23,9 +23,9 @@ from concurrent.futures import Future
 from dataclasses import dataclass
 
 from bar.config.mode_manager import ModeManagerParams
-from bar.control import ControllerManager, FallbackEvent, Strictness, SwitchResult
+from bar.control import ControllerManager, FallbackEvent, Strictness, SwitchPlan, SwitchResult
 from bar.modes.joy import JoyDecoder
-from bar.modes.machine import ModeChart, Outcome
+from bar.modes.machine import ModeChart, Outcome, soft_candidates
 from bar.modes.spec import FALLBACK, SAFETY_FAULT, Chart, Intent
 from bar.msgs import ControlMode, Header, Joy, SafetyStatus, StandbyState
 from bar.transport import Bus, latched, reliable
@@ -74,7 +74,7 @@ class ModeManager:
         self.manager = manager
         self.bus = bus
         self.now = now
-        self.chart = ModeChart(chart, self._switch_to)
+        self.chart = ModeChart(chart, self)
         self.soft_states = set(soft_states)
         self.joy = JoyDecoder(params.joy)
         self.transitions: list[TransitionRecord] = []
@@ -137,8 +137,8 @@ class ModeManager:
             return
         outcome = self._send(SAFETY_FAULT, f"safety: {status.message}")
         if not outcome.moved and self.chart.state not in self.soft_states:
-            log.critical("safety fault but the chart could not leave %s (%s); forcing zero "
-                         "torque", outcome.source, outcome.reason)
+            log.critical("safety fault but the chart could not leave %s (%s); going soft",
+                         outcome.source, outcome.reason)
             self._force_soft(f"safety fault: {status.message}")
 
     def on_fallback(self, events: Sequence[FallbackEvent]) -> None:
@@ -244,15 +244,25 @@ class ModeManager:
         m = self.manager
         return [c for c in m.active_controllers() if m.holds_commands(c)]
 
-    def _switch_to(self, controller: str) -> SwitchResult:
+    # The chart's switcher (bar.modes.machine.Switcher): its validators plan, actions commit.
+    def plan(self, controller: str) -> SwitchPlan:
+        """A plan making ``controller`` the only mode controller (STRICT); no side effects."""
         active = self.active_mode_controllers()
         if active == [controller]:
-            return SwitchResult(True)
-        return self.manager.switch_controller(
+            return self.manager.plan_switch(strictness=Strictness.STRICT)  # nothing to do
+        return self.manager.plan_switch(
             activate=[controller],
             deactivate=[c for c in active if c != controller],
             strictness=Strictness.STRICT,
         )
+
+    def commit(self, plan: SwitchPlan) -> SwitchResult:
+        """Carry out a plan :meth:`plan` made."""
+        return self.manager.commit(plan)
+
+    def active(self) -> list[str]:
+        """The active mode controllers (the chart follows them after a failed commit)."""
+        return self.active_mode_controllers()
 
     def _follow_manager(self, cause: str) -> None:
         """Send ``fallback`` until the chart names the active controller."""
@@ -273,15 +283,8 @@ class ModeManager:
                      self.chart.state, self.chart.controller, active)
 
     def _force_soft(self, cause: str) -> None:
-        """Last resort: deactivate every mode controller, activate zero torque, follow."""
-        zero = self.chart.chart.controller_of(self.chart.chart.spec.initial)
-        active = self.active_mode_controllers()
-        if zero is not None:
-            self.manager.switch_controller(
-                activate=[zero] if zero not in active else [],
-                deactivate=[c for c in active if c != zero],
-                strictness=Strictness.BEST_EFFORT,
-            )
+        """Last resort: the manager goes soft (as the loop's containment does), then follow."""
+        self.manager.go_soft(cause, soft_candidates(self.chart.chart))
         self._follow_manager(cause)
 
     # -------------------------------------------------------------- telemetry

@@ -3,10 +3,22 @@
 In simulation the loop steps the hardware's physics by one period after ``write`` and
 advances the simulated clock, so runs are deterministic and as fast as the CPU allows.
 
+One tick, top to bottom (:meth:`ControlLoop.tick`):
+
+1. ``hardware.read(t)``, then ``manager.read(hardware.state)`` copies the measurement into
+   the controller manager's state table (and the IMU goes out on ``/imu/data``);
+2. the safety monitor checks the measurement and last cycle's commands;
+3. the mode manager (supervised) takes the safety status, then its own tick;
+4. the ``before_update`` hooks, then ``manager.update()`` runs the controllers (with
+   fallbacks, which the mode manager mirrors);
+5. ``hardware.write(commands)``, the ``after_write`` hooks, and in simulation one physics
+   step and the clock.
+
 The mode manager runs inside a supervisor: if an exception escapes it, the loop logs and
-reports the failure, switches the robot to a soft controller (damping, else zero torque,
-else every mode controller off so the joints go limp) and keeps running without it. A
-stiff controller is never left running unattended.
+reports the failure, has the controller manager go soft
+(:meth:`~bar.control.ControllerManager.go_soft`: the chart's error-state controller, else
+its initial state's, else every mode controller off so the joints go limp) and keeps
+running without it. A stiff controller is never left running unattended.
 """
 
 from __future__ import annotations
@@ -17,7 +29,8 @@ from typing import Any
 
 import numpy as np
 
-from bar.control import EFFORT, POSITION, VELOCITY, FallbackEvent, Strictness
+from bar.control import FallbackEvent
+from bar.hardware.base import SimulatedHardware
 from bar.msgs import ControlMode, Header, Imu
 from bar.runtime.clock import SimClock
 from bar.runtime.stack import Stack, activate_startup_controllers
@@ -44,9 +57,11 @@ class ControlLoop:
         """Why the mode manager was stopped (empty while it runs)."""
         self._imu_pub = stack.bus.publisher(IMU_TOPIC, reliable(1))
         self._failure_pub = stack.bus.publisher("/control_mode", latched())
-        self._states = stack.manager.table.states
         self._started = False
-        self._simulated = hasattr(stack.hardware, "step")
+        hardware = stack.hardware
+        self._sim: SimulatedHardware | None = (
+            hardware if isinstance(hardware, SimulatedHardware) else None
+        )
         from bar.policy.base_state import sim_base_state_hook
 
         # A simulated floating base publishes its velocity for policy terms that observe it.
@@ -68,16 +83,7 @@ class ControlLoop:
         hw = self.stack.hardware
         hw.read(t)
         s = hw.state
-        states = self._states
-        stacked = s.stacked
-        if stacked is not None and all(
-            a.base is s.stacked for a in (s.position, s.velocity, s.effort)
-        ):
-            np.copyto(states, stacked.T)
-        else:
-            states[:, POSITION] = s.position
-            states[:, VELOCITY] = s.velocity
-            states[:, EFFORT] = s.effort
+        self.stack.manager.read(s)
         if s.has_imu and self._imu_pub.has_subscribers:
             self._imu_pub.publish(
                 Imu(Header(t), s.imu_orientation.copy(), s.imu_angular_velocity.copy(),
@@ -106,8 +112,8 @@ class ControlLoop:
         stack.hardware.write(manager.table.commands, t)
         for hook in self.after_write:
             hook(t)
-        if self._simulated:
-            stack.hardware.step(self.period)  # type: ignore[attr-defined]
+        if self._sim is not None:
+            self._sim.step(self.period)
             clock = stack.clock
             if isinstance(clock, SimClock):
                 clock.advance(self.period)
@@ -130,24 +136,9 @@ class ControlLoop:
             self.stack.mode_manager.halt(self.mode_manager_failure)
         except Exception:  # the node is broken; going soft below matters more
             log.exception("could not halt the mode manager")
-        manager = self.stack.manager
-        active = [c for c in manager.active_controllers() if manager.holds_commands(c)]
-        soft = self.stack.soft_controllers
-        landed = ""
-        if len(active) == 1 and active[0] in soft:
-            landed = active[0]
-        for candidate in soft:
-            if landed:
-                break
-            result = manager.switch_controller(
-                activate=[candidate], deactivate=[c for c in active if c != candidate],
-                strictness=Strictness.STRICT,
-            )
-            if result.ok:
-                landed = candidate
-        if not landed:
-            manager.switch_controller(deactivate=active, strictness=Strictness.BEST_EFFORT)
-            landed = "(none: joints limp)"
+        landed = self.stack.manager.go_soft(
+            f"mode manager failed: {self.mode_manager_failure}", self.stack.soft_controllers
+        ) or "(none: joints limp)"
         t = self.stack.clock.now()
         self._failure_pub.publish(
             ControlMode(Header(t), "mode_manager_failed", landed, 0.0, "",

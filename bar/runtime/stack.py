@@ -13,8 +13,9 @@ from bar.config import LoadedConfig
 from bar.control import ControllerManager, ControllerRegistry, ReturnType, Strictness
 from bar.controllers import default_registry
 from bar.errors import BarError
-from bar.hardware import Hardware
+from bar.hardware import Hardware, SimulatedHardware
 from bar.modes.checks import soft_states
+from bar.modes.machine import soft_candidates
 from bar.modes.mode_manager import ModeManager
 from bar.modes.spec import Chart, load_chart
 from bar.runtime.clock import Clock, SimClock, WallClock
@@ -40,7 +41,7 @@ class Stack:
     chart: Chart
     mode_manager: ModeManager
     soft_controllers: tuple[str, ...]
-    """Soft controllers, safest last: where the loop goes if the mode manager dies."""
+    """Where ``manager.go_soft`` goes if the mode manager dies (:func:`soft_candidates`)."""
 
     @property
     def update_rate(self) -> float:
@@ -67,7 +68,7 @@ def build_stack(
     """
     hardware = hardware or make_hardware(loaded)
     if clock is None:
-        clock = SimClock() if hasattr(hardware, "step") else WallClock()
+        clock = SimClock() if isinstance(hardware, SimulatedHardware) else WallClock()
     bus = Bus()
     cm_spec = loaded.config.controller_manager
     manager = ControllerManager(
@@ -89,13 +90,8 @@ def build_stack(
         loaded.config.mode_manager, chart, manager, bus, clock.now, soft_states=sorted(soft)
     )
     safety = SafetyMonitor(loaded.config.safety, loaded.robot.joint_limits(), bus)
-    error_controller = chart.controller_of(chart.spec.error_state)
-    initial_controller = chart.controller_of(chart.spec.initial)
-    soft_controllers = tuple(
-        dict.fromkeys(c for c in (error_controller, initial_controller) if c is not None)
-    )
     return Stack(loaded, bus, clock, hardware, manager, safety, chart, mode_manager,
-                 soft_controllers)
+                 soft_candidates(chart))
 
 
 def activate_startup_controllers(stack: Stack) -> None:

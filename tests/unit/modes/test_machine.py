@@ -1,4 +1,4 @@
-"""ModeChart on the shipped chart, with a switch function that records what it is asked."""
+"""ModeChart on the shipped chart, with a switcher that records what it is asked."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from bar.control import SwitchResult
+from bar.control import Strictness, SwitchPlan, SwitchResult
 from bar.modes import machine as machine_module
 from bar.modes.machine import ChartModel, ModeChart
 from bar.modes.spec import Chart, load_chart, parse_chart
@@ -18,15 +18,34 @@ STIFF = ("standby", "remote", "locomotion")
 
 
 class Switch:
-    """Records every controller it is asked to activate; answers ``result``."""
+    """Records every controller it is asked to plan for; plans as ``result`` says.
+
+    A plan is accepted when ``result.ok`` (refused with its errors otherwise); committing
+    an accepted plan makes its controller the active one, unless ``commit_result`` says
+    the commit fails (then nothing changes, as the manager's rollback leaves it).
+    """
 
     def __init__(self) -> None:
         self.calls: list[str] = []
+        self.commits: list[str] = []
         self.result = SwitchResult(True)
+        self.commit_result = SwitchResult(True)
+        self.robot = ["zero_torque_controller"]
 
-    def __call__(self, controller: str) -> SwitchResult:
+    def plan(self, controller: str) -> SwitchPlan:
         self.calls.append(controller)
-        return self.result
+        if not self.result.ok:
+            return SwitchPlan((), (), Strictness.STRICT, self.result.errors, accepted=False)
+        return SwitchPlan((controller,), tuple(self.robot), Strictness.STRICT)
+
+    def commit(self, plan: SwitchPlan) -> SwitchResult:
+        self.commits.extend(plan.activate)
+        if self.commit_result.ok:
+            self.robot = list(plan.activate)
+        return self.commit_result
+
+    def active(self) -> list[str]:
+        return list(self.robot)
 
 
 @pytest.fixture(scope="module")
@@ -284,10 +303,11 @@ def test_an_exception_in_a_model_callback_goes_to_the_error_state_and_is_logged(
 
 
 def test_an_exception_in_the_switch_is_not_swallowed(chart: Chart) -> None:
-    def broken(controller: str) -> SwitchResult:
-        raise RuntimeError(f"cannot reach the manager for {controller}")
+    class Broken(Switch):
+        def plan(self, controller: str) -> SwitchPlan:
+            raise RuntimeError(f"cannot reach the manager for {controller}")
 
-    mc = ModeChart(chart, broken)
+    mc = ModeChart(chart, Broken())
     with pytest.raises(RuntimeError, match="cannot reach the manager for damping_controller"):
         mc.send("damp")
     assert mc.state == "zero_torque"
