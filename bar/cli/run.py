@@ -22,6 +22,7 @@ from bar.cli.args import positive_seconds
 from bar.controllers import StandbyController
 from bar.errors import BarError, ConfigError
 from bar.hardware import SimulatedHardware
+from bar.hardware.base import HasCounters, HasExitReport
 from bar.input import GamepadPublisher, KeyboardIntents
 from bar.input.keyboard import help_line
 from bar.runtime import ControlLoop, WallClock, build_stack
@@ -223,9 +224,8 @@ def _shutdown(loop: ControlLoop, keyboard: KeyboardIntents | None,
 
 def _report(stack: Stack, result: WallRunResult | None) -> list[str]:
     lines: list[str] = []
-    exit_report = getattr(stack.hardware, "exit_report", "")
-    if exit_report:
-        lines.append(exit_report)
+    if isinstance(stack.hardware, HasExitReport) and stack.hardware.exit_report:
+        lines.append(stack.hardware.exit_report)
     sim = getattr(stack.hardware, "sim", None)
     if sim is not None:
         lines.append(f"simulated motors still in motor mode: {len(sim.enabled())}")
@@ -234,8 +234,7 @@ def _report(stack: Stack, result: WallRunResult | None) -> list[str]:
     lines.append(f"ended: {result.reason} at {stack.clock.now():.3f} s in "
                  f"{stack.mode_manager.state}")
     lines += result.stats.lines()
-    counters: Any = getattr(stack.hardware, "counters", None)
-    if counters is not None:
+    if isinstance(stack.hardware, HasCounters):
         lines.append("CAN: " + ", ".join(f"{k.replace('_', ' ')} {v}"
-                                         for k, v in counters.as_dict().items()))
+                                         for k, v in stack.hardware.counters.as_dict().items()))
     return lines

@@ -21,7 +21,7 @@ from typing import Any
 from bar.cli.args import positive_seconds
 from bar.cli.validate import DEFAULT_CONFIG
 from bar.errors import BarError, ConfigError
-from bar.hardware import MujocoHardware
+from bar.hardware import MujocoHardware, SimulatedHardware
 from bar.hardware.mujoco_base import format_base, release_markers
 from bar.record import McapRecorder, plot_recording
 from bar.runtime import ControlLoop, build_stack
@@ -163,7 +163,7 @@ def run(args: argparse.Namespace) -> int:
         text = SIM_SCRIPT if runner_spec is not None and runner_spec.policy else DEFAULT_SCRIPT
     script = parse_script(text)
     stack = build_stack(report.loaded, chart=report.chart)
-    if not hasattr(stack.hardware, "step"):
+    if not isinstance(stack.hardware, SimulatedHardware):
         raise BarError(f"bar sim needs simulated hardware; {args.config} has "
                        f"hardware.type {report.loaded.config.hardware.type!r} (use bar run)")
     loop = ControlLoop(stack)

@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from bar.hardware.base import HasDiagnostics
 from bar.msgs import Header
 from bar.runtime.diagnostics import (
     DIAGNOSTICS_TOPIC,
@@ -99,9 +100,8 @@ class WallClockRun:
         )
         status = [loop_status]
         hardware = self.loop.stack.hardware
-        values_of = getattr(hardware, "diagnostics", None)
-        if callable(values_of):
-            values: dict[str, float] = values_of()
+        if isinstance(hardware, HasDiagnostics):
+            values = hardware.diagnostics()
             state = hardware.state
             faulted = [f"{name}: {msg}" for name, bad, msg in
                        zip(hardware.joint_names, state.motor_fault, state.motor_fault_message,
