@@ -37,9 +37,9 @@ from pathlib import Path
 
 import numpy as np
 
-from bar.control import DAMPING, STIFFNESS, Strictness, SwitchResult
+from bar.control import DAMPING, STIFFNESS, Strictness
 from bar.hardware import MockHardware, MockHardwareSpec
-from bar.modes.machine import ModeChart
+from bar.modes.machine import AcceptingSwitcher, ModeChart
 from bar.modes.mode_manager import CONTROL_MODE_TOPIC
 from bar.runtime import ControlLoop, Stack, build_stack
 from bar.transport import reliable
@@ -193,7 +193,7 @@ def bench_intents(samples: int) -> dict[str, float]:
     out["bare switch_controller standby → damping"] = statistics.median(bare_damp_us)
 
     # The statechart alone: the same chart, a switch that always agrees at once.
-    chart = ModeChart(stack.chart, lambda controller: SwitchResult(True))
+    chart = ModeChart(stack.chart, AcceptingSwitcher())
     chart.set_guards(safety_ok=True)
     chart.send("damp")
     chart_us: list[float] = []
@@ -263,6 +263,7 @@ def bench_tick_parts(ticks: int) -> dict[str, float]:
         setattr(obj, attr, wrapper)
 
     timed("hardware.read (mock)", hw, "read")
+    timed("manager.read (state copy)", stack.manager, "read")
     timed("safety.check", stack.safety, "check")
     timed("mode manager on_safety", mm, "on_safety")
     timed("mode manager tick (due 1 in 10)", mm, "tick")
@@ -280,7 +281,7 @@ def bench_tick_parts(ticks: int) -> dict[str, float]:
     total = time.perf_counter_ns() - start
     gc.enable()
     out = {name: ns / ticks / 1e3 for name, ns in parts.items()}
-    out["loop itself (state copy, hooks, clock)"] = (total - sum(parts.values())) / ticks / 1e3
+    out["loop itself (IMU, hooks, clock)"] = (total - sum(parts.values())) / ticks / 1e3
     out["total (with the timers)"] = total / ticks / 1e3
     loop.stop()
     return out

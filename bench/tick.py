@@ -1,8 +1,8 @@
 """Benchmark: one full control tick of bar against a hand-written numpy loop.
 
 The bar tick is what ``ControlLoop.tick`` does minus physics (``MockHardware.step`` is not
-called) and minus the hooks: ``hardware.read`` and the copy of q, dq, tau into the state
-table, ``ControllerManager.update`` (the active mode controller plus the
+called) and minus the hooks: ``hardware.read`` and ``ControllerManager.read`` (the copy of
+q, dq, tau into the state table), ``ControllerManager.update`` (the active mode controller plus the
 joint_state_broadcaster, which has no subscribers; unclaimed interfaces; the command clamp)
 and ``hardware.write``. Two mode controllers are measured: standby_controller while it
 interpolates its first segment (so its gains ramp every tick) and damping_controller.
@@ -134,11 +134,8 @@ def build_robot(n: int) -> Robot:
 
 
 def read_state(robot: Robot) -> None:
-    hw, states = robot.hardware, robot.manager.table.states
-    hw.read(robot.clock[0])
-    states[:, POSITION] = hw.state.position
-    states[:, VELOCITY] = hw.state.velocity
-    states[:, EFFORT] = hw.state.effort
+    robot.hardware.read(robot.clock[0])
+    robot.manager.read(robot.hardware.state)
 
 
 def switch(robot: Robot, activate: Sequence[str], deactivate: Sequence[str]) -> None:
@@ -152,15 +149,13 @@ def bar_tick(robot: Robot) -> Callable[[], None]:
     hw = robot.hardware
     s = hw.state
     manager = robot.manager
-    states, commands = manager.table.states, manager.table.commands
+    commands = manager.table.commands
     clock = robot.clock
 
     def tick() -> None:
         t = clock[0]
         hw.read(t)
-        states[:, POSITION] = s.position
-        states[:, VELOCITY] = s.velocity
-        states[:, EFFORT] = s.effort
+        manager.read(s)
         manager.update(t, PERIOD)
         hw.write(commands, t)
         clock[0] = t + PERIOD
