@@ -351,3 +351,110 @@ def test_a_transition_whose_guard_fails_asks_for_no_switch(
     out = mc.send("start_remote")
     assert out.moved and mc.state == target
     assert switch.calls == [controller]
+
+
+# -------------------------------------------------------- plan, then commit
+def test_the_validator_only_plans_and_the_action_commits(mc: ModeChart, switch: Switch) -> None:
+    assert mc.send("damp").moved
+    assert switch.calls == ["damping_controller"]  # planned once
+    assert switch.commits == ["damping_controller"]  # and committed once
+    switch.result = SwitchResult(False, errors=("x",))
+    mc.set_guards(safety_ok=True)
+    assert not mc.send("load").moved
+    assert switch.calls == ["damping_controller", "standby_controller"]
+    assert switch.commits == ["damping_controller"]  # a refused plan is never committed
+
+
+def test_the_validator_reads_the_guard_from_the_chart_not_from_the_machine(
+    chart: Chart, switch: Switch
+) -> None:
+    model = ChartModel(chart, switch)
+
+    class State:
+        def __init__(self, sid: str) -> None:
+            self.id = sid
+
+    model.standby_finished = False  # type: ignore[attr-defined]
+    model.request_switch(event="start_remote", source=State("standby"), target=State("remote"))
+    assert switch.calls == []  # its guard does not hold: no plan asked for
+    model.standby_finished = True  # type: ignore[attr-defined]
+    model.request_switch(event="start_remote", source=State("standby"), target=State("remote"))
+    assert switch.calls == ["remote_policy_controller"]
+    assert switch.commits == []  # planning is all a validator does
+
+
+class FailingCommit(Switch):
+    """Commits fail; afterwards the robot is where ``robot_after`` says."""
+
+    def __init__(self, robot_after: list[str] | None = None) -> None:
+        super().__init__()
+        self.robot_after = robot_after
+        self.fail = False
+
+    def commit(self, plan: SwitchPlan) -> SwitchResult:
+        if not self.fail:
+            return super().commit(plan)
+        self.commits.extend(plan.activate)
+        if self.robot_after is not None:
+            self.robot = list(self.robot_after)
+        return SwitchResult(False, errors=(f"{plan.activate[0]} failed to activate: boom",))
+
+
+def test_a_commit_that_fails_leaves_the_chart_where_the_robot_is(chart: Chart) -> None:
+    switch = FailingCommit()  # the manager rolled back: the robot is where it was
+    mc = ModeChart(chart, switch)
+    drive_to(mc, "standby")
+    switch.fail = True
+    mc.set_guards(standby_finished=True)
+    out = mc.send("start_remote")
+    assert (out.moved, out.source, out.target) == (False, "standby", "standby")
+    assert mc.state == "standby" and mc.controller == "standby_controller"
+    assert out.reason == "switch refused: remote_policy_controller failed to activate: boom"
+    assert switch.commits[-1] == "remote_policy_controller"
+
+
+def test_after_a_failed_commit_the_chart_follows_the_robot_wherever_it_is(
+    chart: Chart
+) -> None:
+    switch = FailingCommit(robot_after=["damping_controller"])
+    mc = ModeChart(chart, switch)
+    drive_to(mc, "standby")
+    switch.fail = True
+    mc.set_guards(standby_finished=True)
+    out = mc.send("start_locomotion")
+    assert mc.state == "damping" and mc.controller == switch.robot[0]
+    assert (out.moved, out.source, out.target) == (True, "standby", "damping")
+    assert out.reason.startswith("switch refused: rl_policy_controller failed to activate")
+
+
+def test_after_a_failed_commit_with_no_controller_active_the_chart_stays_where_it_was(
+    chart: Chart
+) -> None:
+    switch = FailingCommit(robot_after=[])
+    mc = ModeChart(chart, switch)
+    drive_to(mc, "damping")
+    switch.fail = True
+    mc.set_guards(safety_ok=True)
+    out = mc.send("load")
+    assert (out.moved, mc.state) == (False, "damping")
+    assert out.reason.startswith("switch refused: standby_controller failed")
+
+
+def test_a_quit_whose_commit_fails_still_ends_the_run(chart: Chart) -> None:
+    switch = FailingCommit()
+    mc = ModeChart(chart, switch)
+    drive_to(mc, "remote")
+    switch.fail = True
+    out = mc.send("quit")
+    assert mc.is_terminated and mc.state == "finished"
+    assert out.moved and out.reason.startswith("switch refused: damping_controller failed")
+
+
+def test_the_follow_edges_exist_only_in_the_running_chart(chart: Chart) -> None:
+    running = {e.id for e in machine_module.build_machine_class(chart, running=True).events}
+    plain = {e.id for e in machine_module.build_machine_class(chart).events}
+    follow = {machine_module.FOLLOW_PREFIX + s for s in machine_module.follow_targets(chart)}
+    assert follow and follow <= running and not follow & plain
+    assert running - follow == plain
+    assert machine_module.follow_targets(chart) == [
+        "zero_torque", "damping", "standby", "remote", "locomotion"]
