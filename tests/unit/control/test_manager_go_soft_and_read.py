@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from control_rig import N, Clock, add, states_of, step, zero_command_after_clamp
+from control_rig import Clock, N, add, states_of, step, zero_command_after_clamp
 from failing_controllers import JOURNAL
 
 from bar.control import (
