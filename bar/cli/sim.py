@@ -24,7 +24,7 @@ from bar.cli.outputs import check_output
 from bar.cli.stops import STOPS, exit_code, signal_name
 from bar.cli.validate import DEFAULT_CONFIG
 from bar.errors import BarError
-from bar.hardware import MujocoHardware
+from bar.hardware import MujocoHardware, SimulatedHardware
 from bar.hardware.mujoco_base import format_base, release_markers
 from bar.introspect.server import IntrospectionServer
 from bar.record import McapRecorder, plot_recording
@@ -201,7 +201,7 @@ def run(args: argparse.Namespace) -> int:
         text = piano_script(report.loaded) or text  # a piano runner: the song's length
     script = parse_script(text)
     stack = build_stack(report.loaded, chart=report.chart)
-    if not hasattr(stack.hardware, "step"):
+    if not isinstance(stack.hardware, SimulatedHardware):
         raise BarError(f"bar sim needs simulated hardware; {args.config} has "
                        f"hardware.type {report.loaded.config.hardware.type!r} (use bar run)")
     loop = ControlLoop(stack)

@@ -26,8 +26,7 @@ from typing import Any
 from statemachine import StateChart
 from statemachine.io import create_machine_class_from_definition
 
-from bar.control import SwitchResult
-from bar.modes.machine import ChartModel, machine_definition
+from bar.modes.machine import AcceptingSwitcher, ChartModel, machine_definition
 from bar.modes.spec import EVENTS, GUARDS, Chart, parse_guard
 
 GuardValues = tuple[tuple[str, bool], ...]
@@ -102,8 +101,7 @@ def explore(chart: Chart, stats: ExploreStats | None = None) -> Relation:
     stats = stats if stats is not None else ExploreStats()
     cls = _explorer_class(chart)
     stats.machine_classes += 1
-    ok = SwitchResult(True)
-    model = ChartModel(chart, lambda controller: ok)
+    model = ChartModel(chart, AcceptingSwitcher())
 
     def new_machine() -> StateChart:
         stats.machines += 1

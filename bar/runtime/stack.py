@@ -20,9 +20,10 @@ from bar.control import (
 )
 from bar.controllers import default_registry
 from bar.errors import BarError
-from bar.hardware import Hardware
+from bar.hardware import Hardware, SimulatedHardware
 from bar.hardware.mujoco_base import BaseWatch
 from bar.modes.checks import soft_states
+from bar.modes.machine import soft_candidates
 from bar.modes.mode_manager import ModeManager
 from bar.modes.spec import Chart, load_chart
 from bar.runtime.clock import Clock, SimClock, WallClock
@@ -48,7 +49,7 @@ class Stack:
     chart: Chart
     mode_manager: ModeManager
     soft_controllers: tuple[str, ...]
-    """Soft controllers, safest last: where the loop goes if the mode manager dies."""
+    """Where ``manager.go_soft`` goes if the mode manager dies (:func:`soft_candidates`)."""
 
     @property
     def update_rate(self) -> float:
@@ -75,7 +76,7 @@ def build_stack(
     """
     hardware = hardware or make_hardware(loaded)
     if clock is None:
-        clock = SimClock() if hasattr(hardware, "step") else WallClock()
+        clock = SimClock() if isinstance(hardware, SimulatedHardware) else WallClock()
     bus = Bus()
     cm_spec = loaded.config.controller_manager
     manager = ControllerManager(
@@ -101,14 +102,11 @@ def build_stack(
     safety = SafetyMonitor(loaded.config.safety, loaded.robot.joint_limits(), bus)
     if isinstance(base := getattr(hardware, "base", None), BaseWatch):  # simulated, floating
         safety.watch_base(base)
-    error_controller = chart.controller_of(chart.spec.error_state)
-    initial_controller = chart.controller_of(chart.spec.initial)
-    # validate guarantees both are soft; the kind is checked again so that the supervisor
-    # never falls back to a stiff controller whatever the chart says.
-    soft_controllers = tuple(dict.fromkeys(
-        c for c in (error_controller, initial_controller)
-        if c is not None and kinds.get(c, ControllerKind.STIFF).is_soft
-    ))
+    # validate guarantees both candidates are soft; the kind is checked again so that going
+    # soft never lands on a stiff controller whatever the chart says.
+    soft_controllers = tuple(
+        c for c in soft_candidates(chart) if kinds.get(c, ControllerKind.STIFF).is_soft
+    )
     return Stack(loaded, bus, clock, hardware, manager, safety, chart, mode_manager,
                  soft_controllers)
 

@@ -15,6 +15,7 @@ import gc
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from bar.hardware.base import HasDiagnostics
 from bar.msgs import DiagnosticArray, DiagnosticStatus, Header, Level
 from bar.runtime.loop import ControlLoop
 from bar.runtime.pacer import Pacer, PacerStats, gc_paused
@@ -116,9 +117,8 @@ class WallClockRun:
         )
         status = [loop_status]
         hardware = self.loop.stack.hardware
-        values_of = getattr(hardware, "diagnostics", None)
-        if callable(values_of):
-            values: dict[str, float] = values_of()
+        if isinstance(hardware, HasDiagnostics):
+            values = hardware.diagnostics()
             state = hardware.state
             faulted = [f"{name}: {msg}" for name, bad, msg in
                        zip(hardware.joint_names, state.motor_fault, state.motor_fault_message,
