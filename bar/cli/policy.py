@@ -80,7 +80,7 @@ def _inspect(path: Path, config: str | None) -> dict[str, Any]:
     except BarError as exc:
         report["onnxruntime"] = str(exc)
     joints = _robot_joints(config)[0] if config else None
-    from bar.policy.readers import read_metadata
+    from bar.policy.policy_file import read_metadata
 
     reading = read_props(props) if joints is None else read_metadata(path, joints)
     report["metadata_source"] = reading.source or None

@@ -83,7 +83,7 @@ def read_policy(policy: Path, joints: list[str], metadata: Path | None) -> tuple
     """
     from bar.config.policy_metadata import metadata_from_file
     from bar.policy.deploy_yaml import SOURCE as DEPLOY_SOURCE
-    from bar.policy.readers import read_metadata
+    from bar.policy.policy_file import read_metadata
 
     if not policy.is_file():
         raise BarError(f"--policy {policy} does not exist")

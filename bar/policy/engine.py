@@ -39,7 +39,7 @@ _sum = np.add.reduce  # the ufunc's method: ndarray.sum's Python wrapper costs ~
 
 def load_metadata(path: str | Path) -> MetadataReading:
     """Read the metadata of a policy file; raise :class:`PolicyError` if it is unusable."""
-    from bar.policy.readers import read_metadata
+    from bar.policy.policy_file import read_metadata
 
     path = Path(path)
     if not path.is_file():

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -90,34 +90,6 @@ def read_onnx_props(path: str | Path) -> dict[str, str]:
 
     model = onnx.load(str(path), load_external_data=False)
     return {p.key: p.value for p in model.metadata_props}
-
-
-def read_metadata(path: str | Path, robot_joints: Sequence[str] | None = None) -> MetadataReading:
-    """Read and check the metadata of the ONNX file at ``path``.
-
-    A file with no metadata of its own may have unitree's ``deploy.yaml`` beside it; that
-    file names joints by index into the robot's joints, so it is read only when
-    ``robot_joints`` (the robot file's joint order) is given.
-    """
-    from bar.policy.deploy_yaml import SOURCE, deploy_yaml_beside, read_deploy_yaml
-
-    props = read_onnx_props(path)
-    reading = read_props(props)
-    if reading.source:
-        return reading
-    deploy = deploy_yaml_beside(Path(path))
-    if deploy is None:
-        return reading
-    if robot_joints is None:
-        beside = MetadataReading(None, SOURCE, problems=[
-            f"{deploy} (unitree deploy.yaml) is beside the policy; its joint_ids_map indexes "
-            "the robot's joints, so it needs the robot file: `bar policy inspect FILE "
-            f"--config ROBOT.yaml`, or convert it once: `bar policy attach FILE --metadata "
-            f"{deploy} --config ROBOT.yaml -o OUT.onnx`"])
-    else:
-        beside = read_deploy_yaml(deploy, robot_joints)
-    beside.props = props
-    return beside
 
 
 def read_props(props: Mapping[str, str]) -> MetadataReading:
@@ -423,7 +395,6 @@ __all__ = [
     "MetadataReading",
     "ObservationTermSpec",
     "observation_names",
-    "read_metadata",
     "read_onnx_props",
     "read_props",
 ]

@@ -12,7 +12,7 @@ import pytest
 from bar.policy.base_state import BaseState, sim_base_state_hook
 from bar.policy.deploy_yaml import read_deploy_yaml
 from bar.policy.metadata import ObservationTermSpec
-from bar.policy.readers import read_metadata
+from bar.policy.policy_file import read_metadata
 from bar.policy.terms import Frame, TermContext, build_term
 from bar.topics import SIM_BASE_STATE
 from bar.transport import Bus

@@ -11,7 +11,7 @@ from bar.policy.engine import PolicyEngine, load_metadata
 from bar.policy.errors import PolicyError
 from bar.policy.metadata import METADATA_KEY
 from bar.policy.onnx_model import OnnxPolicyModel, attach_metadata, graph_signature
-from bar.policy.readers import read_metadata
+from bar.policy.policy_file import read_metadata
 
 from .policy_files import JOINTS, N, bar_policy, linear, metadata, save
 

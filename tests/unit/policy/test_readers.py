@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from bar.policy.metadata import METADATA_KEY, PolicyMetadata
-from bar.policy.readers import MJLAB_DEFAULT_POLICY_DT, read_metadata
+from bar.policy.policy_file import read_metadata
+from bar.policy.readers import MJLAB_DEFAULT_POLICY_DT
 
 from .policy_files import JOINTS, N, linear, metadata, save
 
