@@ -145,8 +145,10 @@ def _action(doc: dict[str, Any], names: list[str], data: dict[str, Any],
         reading.problems.append(f"{key}.joint_names {patterns} leave {unmatched} undriven; bar "
                                 "maps one action per policy joint")
     if action.get("clip") is not None:
-        reading.problems.append(f"{key}.clip is {action['clip']!r}; bar does not clip actions "
-                                "(only clip: null is read)")
+        clip = _action_clip(action["clip"], f"{key}.clip", names, reading)
+        if clip is not None:
+            data["action_clip"] = clip
+            reading.where["action_clip"] = f"{key}.clip"
     scale = _vector(action.get("scale", 1.0), f"{key}.scale", len(names), reading)
     if scale is not None:
         data["action_scale"] = scale
@@ -203,3 +205,39 @@ def _observations(obs: Any, reading: MetadataReading, where: str) -> list[dict[s
             reading.problems.append(f"{key}.history_length is {history!r}; it must be >= 1")
         terms.append(term)
     return terms
+
+
+def _bounds(value: Any) -> tuple[float, float] | None:
+    """``[low, high]`` as finite floats with low < high, else None."""
+    if (isinstance(value, list | tuple) and len(value) == 2
+            and all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+                    for v in value) and value[0] < value[1]):
+        return float(value[0]), float(value[1])
+    return None
+
+
+def _action_clip(value: Any, what: str, names: Sequence[str],
+                 reading: MetadataReading) -> list[tuple[float, float] | None] | None:
+    """The action's ``clip`` per joint: ``[low, high]`` for every joint, one per joint, or
+    IsaacLab's ``{joint pattern: [low, high]}`` (joints no pattern matches: not clipped)."""
+    if isinstance(value, dict):
+        out: list[tuple[float, float] | None] = [None] * len(names)
+        for pattern, raw in value.items():
+            bounds = _bounds(raw)
+            if bounds is None:
+                reading.problems.append(f"{what}[{pattern!r}] is {raw!r}; expected [low, high] "
+                                        "with low < high")
+                return None
+            for i, joint in enumerate(names):
+                if out[i] is None and re.fullmatch(str(pattern), joint):
+                    out[i] = bounds
+        return out
+    if (single := _bounds(value)) is not None:
+        return [single] * len(names)
+    if isinstance(value, list) and len(value) == len(names):
+        per_joint = [_bounds(v) for v in value]
+        if all(b is not None for b in per_joint):
+            return per_joint
+    reading.problems.append(f"{what} is {value!r}; expected null, [low, high], one [low, high] "
+                            f"per joint ({len(names)}), or {{joint pattern: [low, high]}}")
+    return None

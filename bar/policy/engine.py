@@ -111,6 +111,13 @@ class PolicyEngine:
         self.target_scale = np.asarray(metadata.action_scale, dtype=float)[perm]
         self.target_stiffness = np.asarray(metadata.stiffness, dtype=float)[perm]
         self.target_damping = np.asarray(metadata.damping, dtype=float)[perm]
+        clip = metadata.action_clip
+        self.target_clip: tuple[F64, F64] | None = None
+        """Per-joint (low, high) bounds of the position target, target order; None: no clip."""
+        if clip is not None:
+            low = np.array([-np.inf if b is None else b[0] for b in clip])[perm]
+            high = np.array([np.inf if b is None else b[1] for b in clip])[perm]
+            self.target_clip = (low, high)
         self.action = self.frame.last_action
         """The last finite raw action, policy order (also the frame's ``last_action``)."""
         self._identity = bool(np.array_equal(perm, np.arange(n)))
@@ -167,5 +174,7 @@ class PolicyEngine:
             action.take(self.policy_to_target, out=target, mode="clip")
             np.multiply(target, self.target_scale, out=target)
         np.add(target, self.target_offset, out=target)
+        if self.target_clip is not None:
+            np.clip(target, self.target_clip[0], self.target_clip[1], out=target)
         self.steps += 1
         return self.target_position

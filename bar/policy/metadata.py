@@ -91,6 +91,12 @@ class PolicyMetadata(StrictSpec):
         description="position = action_offset + action_scale · a; default: "
                     "default_joint_position (unitree's JointPositionAction.offset).",
     )
+    action_clip: list[tuple[float, float] | None] | None = Field(
+        default=None,
+        description="Per-joint [low, high] (rad) the position target is clamped to after "
+                    "scale and offset, as mjlab/IsaacLab's JointPositionAction.clip clamps the "
+                    "processed action; null for a joint: not clipped; null: no clip.",
+    )
     command_ranges: dict[str, tuple[float, float]] = Field(
         default_factory=dict,
         description="Training ranges of the velocity command: lin_vel_x, lin_vel_y, "
@@ -121,7 +127,7 @@ class PolicyMetadata(StrictSpec):
                 out.append(f"joint_names lists {name!r} twice")
             seen.add(name)
         for key in ("default_joint_position", "action_scale", "stiffness", "damping",
-                    "action_offset"):
+                    "action_offset", "action_clip"):
             values = getattr(self, key)
             if values is not None and len(values) != n:
                 out.append(f"{key} has {len(values)} values; joint_names has {n}")
@@ -131,6 +137,9 @@ class PolicyMetadata(StrictSpec):
         sizes = [a.size if a.size is not None else n for a in self.actions]
         if sum(sizes) != n:
             out.append(f"action terms add up to {sum(sizes)} values; joint_names has {n}")
+        for i, bounds in enumerate(self.action_clip or []):
+            if bounds is not None and not bounds[0] < bounds[1]:
+                out.append(f"action_clip[{i}] [{bounds[0]}, {bounds[1]}] must have low < high")
         for key, (low, high) in self.command_ranges.items():
             if not low <= high:
                 out.append(f"command_ranges.{key} [{low}, {high}] must have low <= high")

@@ -28,6 +28,25 @@ def test_actions_are_mapped_by_name_into_the_controllers_order(tmp_path: Path) -
     np.testing.assert_allclose(engine.target_stiffness, [15.0, 100.0, 40.0, 80.0])
 
 
+def test_action_clip_clamps_each_position_target_after_scale_and_offset(tmp_path: Path) -> None:
+    # Bounds per policy joint; the second joint is not clipped.
+    clip = [(-0.05, 0.05), None, (-1.0, -0.9), (0.0, 10.0)]
+    meta = metadata().model_copy(update={"action_clip": clip})
+    bias = [5.0, 5.0, 5.0, -5.0]  # far outside every bound
+    path = bar_policy(tmp_path / "p.onnx", meta, weights=np.zeros((2 * N, N)), bias=bias)
+    target_order = ["elbow", "hip_pitch", "shoulder_roll", "knee"]
+    engine = PolicyEngine(meta, OnnxPolicyModel(path), target_order)
+    target = engine.step(0.0)
+    assert target is not None
+    unclipped = {j: meta.default_joint_position[i] + meta.action_scale[i] * bias[i]
+                 for i, j in enumerate(JOINTS)}
+    expected = {j: unclipped[j] if clip[i] is None else min(max(unclipped[j], clip[i][0]),
+                                                            clip[i][1])
+                for i, j in enumerate(JOINTS)}
+    np.testing.assert_allclose(target, [expected[j] for j in target_order], rtol=1e-6)
+    assert expected[JOINTS[1]] == unclipped[JOINTS[1]]
+
+
 def test_measured_state_is_read_in_the_controllers_order(tmp_path: Path) -> None:
     meta = metadata()
     path = bar_policy(tmp_path / "p.onnx", meta)  # actions = 0.5 (q - q0)

@@ -101,6 +101,25 @@ def test_deploy_yaml_names_joints_through_the_robots_order(tmp_path: Path) -> No
     assert meta.observations[4].clip == (-5.0, 5.0) and meta.observations[4].history == 2
 
 
+@pytest.mark.parametrize(("clip", "expected"), [
+    ("[-1.5, 2.0]", [(-1.5, 2.0)] * 4),
+    ("[[-1, 1], [-2, 2], [-3, 3], [-4, 4]]", [(-1, 1), (-2, 2), (-3, 3), (-4, 4)]),
+    # IsaacLab's form (what class_to_dict writes for JointPositionActionCfg.clip): joint
+    # patterns, first match wins, joints no pattern matches are not clipped.
+    ("{.*_pitch: [-0.5, 0.5], knee: [0, 2]}", [None, (-0.5, 0.5), (0, 2), None]),
+])
+def test_deploy_yaml_action_clip_becomes_per_joint_bounds_in_policy_order(
+        tmp_path: Path, clip: str, expected: list[tuple[float, float] | None]) -> None:
+    text = DEPLOY_YAML.replace("    clip: null\n    joint_names",
+                               f"    clip: {clip}\n    joint_names")
+    (tmp_path / "deploy.yaml").write_text(text)
+    reading = read_deploy_yaml(tmp_path / "deploy.yaml", JOINTS)
+    assert reading.ok, reading.problems
+    assert reading.metadata is not None
+    assert reading.metadata.joint_names == ["shoulder_roll", "hip_pitch", "knee", "elbow"]
+    assert reading.metadata.action_clip == expected
+
+
 def test_deploy_yaml_beside_the_policy_is_read_with_the_robot_joints(tmp_path: Path) -> None:
     (tmp_path / "params").mkdir()
     (tmp_path / "params" / "deploy.yaml").write_text(DEPLOY_YAML)
@@ -118,7 +137,9 @@ def test_deploy_yaml_beside_the_policy_is_read_with_the_robot_joints(tmp_path: P
      "stiffness has 3 values; joint_names has 4"),
     (("joint_names: [.*]", "joint_names: [.*_pitch]"), "undriven"),
     (("    clip: null\n    joint_names", "    clip: [[-1, 1]]\n    joint_names"),
-     "bar does not clip actions"),
+     "expected null, [low, high], one [low, high] per joint (4)"),
+    (("    clip: null\n    joint_names", "    clip: {.*: [1, -1]}\n    joint_names"),
+     "expected [low, high] with low < high"),
     (("params: {period: 0.6}", "params: {}"), "params.period is None"),
 ])
 def test_deploy_yaml_problems_name_the_key(tmp_path: Path, edit: tuple[str, str],
