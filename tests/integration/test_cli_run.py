@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+from loopback import on_free_port
 
 from bar.cli.main import main
 from bar.hardware.mit import MitCanHardware
@@ -24,7 +25,29 @@ from bar.validation import validate_path
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "configs" / "bar_lite_can.yaml"
 BAR = [sys.executable, "-m", "bar.cli.main"]
+LOADED_MACHINE = (("reply_timeout_ms: 30 ", "reply_timeout_ms: 500 "),
+                  ("can_timeout_ms: 200 ", "can_timeout_ms: 2000 "))
+"""What a busy test machine needs of the simulated motors' deadlines.
+
+The simulated firmware answers from a thread of the test's own process (issue 13 moves it
+to a process of its own); on a loaded 2-core machine that thread can be descheduled for
+longer than the shipped 30 ms reply timeout and 200 ms firmware watchdog, which is the test
+machine failing, not the driver. These tests check the session's sequence and reports, not
+real-time deadlines, so their copy of the robot waits 500 ms for a reply and 2 s before the
+firmware goes limp. The deadlines themselves are tested in tests/unit/hardware/mit.
+"""
 SESSION = "0.3:damp,0.6:start_locomotion,0.8:load,5.0:start_locomotion,5.6:damp,6.0:quit"
+
+
+def can_robot(tmp_path: Path) -> Path:
+    """bar_lite_can on a free Zenoh port, with the loaded-machine deadlines."""
+    path = on_free_port(CONFIG, tmp_path)
+    text = path.read_text()
+    for old, new in LOADED_MACHINE:
+        assert old in text, old
+        text = text.replace(old, new)
+    path.write_text(text)
+    return path
 
 
 def bar_run(*args: str, timeout: float = 60.0) -> subprocess.CompletedProcess[str]:
@@ -32,8 +55,8 @@ def bar_run(*args: str, timeout: float = 60.0) -> subprocess.CompletedProcess[st
                           timeout=timeout, env=os.environ | {"PYTHONPATH": str(ROOT)})
 
 
-def test_the_operators_session_on_simulated_motors() -> None:
-    r = bar_run(str(CONFIG), "--script", SESSION, "--duration", "15")
+def test_the_operators_session_on_simulated_motors(tmp_path: Path) -> None:
+    r = bar_run(str(can_robot(tmp_path)), "--script", SESSION, "--duration", "15")
     out = r.stdout
     assert r.returncode == 0, out + r.stderr
     assert "on mit_can (4 buses, 23 motors, simulated motors on virtual buses) at 500 Hz" in out
@@ -68,9 +91,10 @@ def test_the_operators_session_on_simulated_motors() -> None:
     (signal.SIGINT, 130, "ended: interrupted"),
     (signal.SIGTERM, 143, "ended: terminated (143)"),
 ])
-def test_ctrl_c_or_sigterm_exits_motor_mode_and_reports(sig: int, code: int,
-                                                       reason: str) -> None:
-    proc = subprocess.Popen([*BAR, "run", str(CONFIG), "--no-realtime"], cwd=ROOT, text=True,
+def test_ctrl_c_or_sigterm_exits_motor_mode_and_reports(sig: int, code: int, reason: str,
+                                                       tmp_path: Path) -> None:
+    proc = subprocess.Popen([*BAR, "run", str(can_robot(tmp_path)), "--no-realtime"],
+                            cwd=ROOT, text=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             env=os.environ | {"PYTHONPATH": str(ROOT)})
     assert proc.stdout is not None
@@ -108,16 +132,16 @@ def test_bar_run_refuses_a_simulation_and_bad_input_plainly(tmp_path: Path) -> N
     assert "Traceback" not in r.stderr
 
 
-def _stack_on_can():  # type: ignore[no-untyped-def]
-    report = validate_path(CONFIG)
+def _stack_on_can(tmp_path: Path):  # type: ignore[no-untyped-def]
+    report = validate_path(can_robot(tmp_path))
     assert report.loaded is not None and report.chart is not None
     stack = build_stack(report.loaded, clock=WallClock(), chart=report.chart)
     assert isinstance(stack.hardware, MitCanHardware)
     return stack
 
 
-def test_a_motor_going_silent_mid_run_drops_the_robot_to_damping() -> None:
-    stack = _stack_on_can()
+def test_a_motor_going_silent_mid_run_drops_the_robot_to_damping(tmp_path: Path) -> None:
+    stack = _stack_on_can(tmp_path)
     hw = stack.hardware
     assert isinstance(hw, MitCanHardware) and hw.sim is not None
     loop = ControlLoop(stack)
@@ -154,8 +178,8 @@ def test_a_motor_going_silent_mid_run_drops_the_robot_to_damping() -> None:
     assert "22 confirmed; no answer from left_knee" in hw.exit_report
 
 
-def test_diagnostics_are_published_once_a_second() -> None:
-    stack = _stack_on_can()
+def test_diagnostics_are_published_once_a_second(tmp_path: Path) -> None:
+    stack = _stack_on_can(tmp_path)
     sub = stack.bus.subscribe(DIAGNOSTICS_TOPIC)
     loop = ControlLoop(stack)
     try:

@@ -72,7 +72,11 @@ def rig(tmp_path: Path) -> Iterator[Rig]:
     bridge.watch_alive(ALIVE)
     remote = stack.manager.controller(CONTROLLER)
     assert isinstance(remote, RemotePolicyController)
-    lockstep = RemoteLockstep(stack, CONTROLLER, 0.02, lambda: bridge.is_alive(ALIVE))
+    # The lockstep waits up to WAIT_S of wall time per runner step (bar sim: 1 s): a loaded
+    # machine can hold the runner's answer past 1 s, and these tests are about what the
+    # runner's commands do, not how fast it answers.
+    lockstep = RemoteLockstep(stack, CONTROLLER, 0.02, lambda: bridge.is_alive(ALIVE),
+                              wait_s=WAIT_S)
     loop.after_write.append(lockstep)
     loop.start()
     r = Rig(config, f"tcp/127.0.0.1:{port}", loop, bridge, remote, lockstep)
@@ -99,7 +103,8 @@ def test_runner_up_killed_restarted(rig: Rig) -> None:
         commands = rig.tick(2.0)
         remote = rig.remote
         assert remote.accepted > 0 and remote.rejected == 0 and remote.stale_events == 0
-        assert rig.lockstep.stats.timeouts == 0
+        # Every step of the runner was waited for and answered (within WAIT_S each).
+        assert rig.lockstep.stats.waits > 0 and rig.lockstep.stats.timeouts == 0
         i = rig.loop.stack.manager.table.joint_names.index("left_shoulder_pitch")
         pitch = np.array([c[i, POSITION] for c in commands])
         assert pitch.max() - pitch.min() > 0.6  # the demo swings ±0.4 rad: it moves

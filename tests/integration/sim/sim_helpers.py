@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from loopback import on_free_port
+
 ROOT = Path(__file__).resolve().parents[3]
 BAR_LITE = ROOT / "configs" / "bar_lite.yaml"
 BAR = [sys.executable, "-m", "bar.cli.main"]
@@ -17,15 +19,15 @@ def run_bar(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[s
                           cwd=ROOT)
 
 
+def bar_lite(tmp_path: Path, name: str = "robot.yaml") -> Path:
+    """bar_lite listening on a free port (another run may hold the default 7448)."""
+    return on_free_port(BAR_LITE, tmp_path, name=name)
+
+
 def variant(tmp_path: Path, old: str, new: str, name: str = "robot.yaml") -> Path:
-    """bar_lite with one text edit, written where its relative paths still resolve."""
-    text = BAR_LITE.read_text()
+    """bar_lite on a free port with one text edit, where its relative paths still resolve."""
+    path = bar_lite(tmp_path, name)
+    text = path.read_text()
     assert old in text, old
-    text = text.replace(old, new)
-    text = text.replace("model: models/bar_lite.xml", f"model: {ROOT}/configs/models/bar_lite.xml")
-    text = text.replace("policy: policies/", f"policy: {ROOT}/configs/policies/")
-    text = text.replace("hardware:", f"mode_manager:\n  statechart: {ROOT}/statecharts/"
-                        "mode_manager.yaml\n\nhardware:", 1)
-    path = tmp_path / name
-    path.write_text(text)
+    path.write_text(text.replace(old, new))
     return path

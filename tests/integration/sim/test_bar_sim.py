@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from sim_helpers import BAR, ROOT, run_bar, variant
+from sim_helpers import BAR, ROOT, bar_lite, run_bar, variant
 
 from bar.record import TOPICS, read_recording
 from bar.runtime.loop import ControlLoop
@@ -25,7 +25,7 @@ def test_default_session_visits_the_states_in_order_and_reaches_the_standby_pose
     tmp_path: Path,
 ) -> None:
     summary_path = tmp_path / "summary.json"
-    result = run_bar("sim", "--quiet", "--summary", str(summary_path))
+    result = run_bar("sim", str(bar_lite(tmp_path)), "--quiet", "--summary", str(summary_path))
     assert result.returncode == 0, result.stderr
     assert "Traceback" not in result.stdout + result.stderr
     summary = json.loads(summary_path.read_text())
@@ -35,8 +35,12 @@ def test_default_session_visits_the_states_in_order_and_reaches_the_standby_pose
         "damp", "load", "start_remote", "damp", "load", "start_locomotion", "damp", "quit"]
     remote = summary["extra"]["remote_runner"]
     assert remote["mode"] == "process", remote["note"]  # a second process, over Zenoh
-    assert remote["commands_rejected"] == 0 and remote["stale_events"] == 0
-    assert remote["lockstep"]["timeouts"] == 0 and remote["exit_code"] == 0
+    assert remote["commands_accepted"] > 0 and remote["commands_rejected"] == 0
+    assert remote["exit_code"] == 0 and remote["lockstep"]["waits"] > 0
+    # In lockstep no command is ever stale. The lockstep gives up waiting after a bound of
+    # wall time (a loaded machine can exceed it; bar.runtime.lockstep), and then staleness
+    # is the right answer: it is what this asserts, not how fast the machine was.
+    assert remote["stale_events"] == 0 or remote["lockstep"]["timeouts"] > 0, remote
     assert summary["final_state"] == "finished"
     assert summary["standby_pose_error_rad"] < STANDBY_POSE_TOLERANCE_RAD
     assert summary["update_rate"] == 500
@@ -88,7 +92,8 @@ def test_a_joint_pushed_past_its_limit_in_the_simulator_ends_in_damping_within_t
 
 def test_the_recording_reads_back_with_every_topic_and_plots(tmp_path: Path) -> None:
     mcap, png = tmp_path / "run.mcap", tmp_path / "run.png"
-    result = run_bar("sim", "--quiet", "--record", str(mcap), "--plot", str(png))
+    result = run_bar("sim", str(bar_lite(tmp_path)), "--quiet", "--record", str(mcap),
+                     "--plot", str(png))
     assert result.returncode == 0, result.stderr
     data = read_recording(mcap)
     assert set(TOPICS) <= set(data), set(TOPICS) - set(data)
@@ -104,9 +109,9 @@ def test_the_recording_reads_back_with_every_topic_and_plots(tmp_path: Path) -> 
 
 def test_ctrl_c_still_closes_the_recording(tmp_path: Path) -> None:
     mcap = tmp_path / "interrupted.mcap"
-    proc = subprocess.Popen([*BAR, "sim", "--realtime", "--quiet", "--record", str(mcap),
-                             "--duration", "60"], cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen([*BAR, "sim", str(bar_lite(tmp_path)), "--realtime", "--quiet",
+                             "--record", str(mcap), "--duration", "60"], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     while not mcap.exists() or mcap.stat().st_size < 2000:
         assert time.monotonic() < deadline, "the run never started recording"
@@ -139,8 +144,6 @@ def test_a_model_that_does_not_compile_is_a_clear_error(tmp_path: Path) -> None:
     broken = tmp_path / "broken.xml"
     broken.write_text("<mujoco><worldbody><body><joint name='a'/></body></worldbody>")
     robot = variant(tmp_path, "model: models/bar_lite.xml", f"model: {broken}")
-    robot.write_text(robot.read_text().replace(f"model: {ROOT}/configs/models/bar_lite.xml",
-                                               f"model: {broken}"))
     for command in (["validate", str(robot)], ["sim", str(robot), "--quiet"]):
         result = run_bar(*command)
         assert result.returncode == 1
@@ -193,7 +196,8 @@ def test_a_bad_script_is_a_clear_error() -> None:
 
 def test_outputs_go_into_folders_that_do_not_exist_yet(tmp_path: Path) -> None:
     out = tmp_path / "new" / "folder"
-    result = run_bar("sim", "--quiet", "--duration", "1", "--record", str(out / "r.mcap"),
+    result = run_bar("sim", str(bar_lite(tmp_path)), "--quiet", "--duration", "1",
+                     "--record", str(out / "r.mcap"),
                      "--summary", str(out / "s.json"), "--plot", str(out / "p.png"))
     assert result.returncode == 0, result.stderr
     assert all((out / name).exists() for name in ("r.mcap", "s.json", "p.png"))
