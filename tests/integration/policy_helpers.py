@@ -2,22 +2,17 @@
 
 from __future__ import annotations
 
-import socket
 import subprocess
 import sys
 from pathlib import Path
+
+from loopback import free_port  # noqa: F401  (the policy tests import it from here)
 
 ROOT = Path(__file__).resolve().parents[2]
 BAR_LITE = ROOT / "configs" / "bar_lite.yaml"
 BAR = [sys.executable, "-m", "bar.cli.main"]
 WAIT_S = 30.0
 """A bound on waiting for a process (never an assertion about speed)."""
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def robot_file(tmp_path: Path, port: int, edits: tuple[tuple[str, str], ...] = (),

@@ -4,25 +4,19 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
 
+from loopback import free_port
+
 ROOT = Path(__file__).resolve().parents[1].parent
 BAR = [sys.executable, "-m", "bar.cli.main"]
 BAR_LITE = ROOT / "configs" / "bar_lite.yaml"
 CAN = ROOT / "configs" / "bar_lite_can.yaml"
 ENV = os.environ | {"PYTHONPATH": str(ROOT)}
-
-
-def free_port() -> int:
-    """A TCP port nobody on loopback listens on right now."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def bar_lite_on_own_port(tmp_path: Path) -> Path:

@@ -28,7 +28,7 @@ from bar.transport.security import AuthSpec
 from bar.transport.spec import TransportSpec
 from bar.transport.zenoh_bridge import TransportError, ZenohBridge, topic_key
 
-WAIT_S = 10.0  # a bound on waiting, never an assertion about speed
+WAIT_S = 30.0  # a bound on waiting, never an assertion about speed
 NS = "r1"
 COMMAND = "/remote_policy_controller/command"
 

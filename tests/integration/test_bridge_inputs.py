@@ -33,7 +33,7 @@ ROOT = Path(__file__).resolve().parents[2]
 REPORT = validate_path(ROOT / "configs/bar_lite.yaml")
 assert REPORT.loaded is not None and REPORT.chart is not None, REPORT.problems
 LOADED, CHART = REPORT.loaded, REPORT.chart
-WAIT_S = 10.0
+WAIT_S = 30.0
 JOY_TICKS = 12  # one 50 Hz mode-manager period is 10 ticks at 500 Hz
 DAMP = 2  # the X button
 

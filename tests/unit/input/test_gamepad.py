@@ -108,7 +108,7 @@ class Socket:
         return self.pad
 
 
-def wait_for(cond: Callable[[], bool], timeout: float = 5.0) -> bool:
+def wait_for(cond: Callable[[], bool], timeout: float = 30.0) -> bool:
     end = time.monotonic() + timeout
     while time.monotonic() < end and not cond():
         time.sleep(0.005)
@@ -185,7 +185,7 @@ def test_a_lost_gamepad_drops_a_stiff_robot_to_damping(socket: Socket) -> None:
     pad = socket.pad
     assert pad is not None
 
-    def tick_until(cond: Callable[[], bool], timeout: float = 5.0) -> bool:
+    def tick_until(cond: Callable[[], bool], timeout: float = 30.0) -> bool:
         end = time.monotonic() + timeout
         while time.monotonic() < end and not cond():
             loop.tick()

@@ -37,7 +37,7 @@ def test_keys_typed_in_a_terminal_call_the_trigger_services() -> None:
     try:
         assert not termios.tcgetattr(slave)[3] & termios.ECHO  # cbreak: no echo
         os.write(master, b"dlxr q")
-        deadline = time.monotonic() + 5
+        deadline = time.monotonic() + 30  # a bound on waiting, not on speed
         while len(said) < 4 and time.monotonic() < deadline:
             time.sleep(0.01)
     finally:

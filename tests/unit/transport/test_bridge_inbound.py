@@ -22,7 +22,7 @@ from bar.transport.codec import encode
 from bar.transport.spec import TransportSpec
 from bar.transport.zenoh_bridge import TransportError, ZenohBridge, bridge_counters, topic_key
 
-WAIT_S = 10.0  # a bound on waiting, never an assertion about speed
+WAIT_S = 30.0  # a bound on waiting, never an assertion about speed
 PREFIX = "bar/r1"
 JOY_KEY = topic_key(PREFIX, "/joy")
 

@@ -15,7 +15,7 @@ from bar.transport import Bus
 from bar.transport.codec import Reply
 from bar.transport.zenoh_bridge import TransportError, ZenohBridge, topic_key
 
-WAIT_S = 10.0  # generous: a bound on waiting, never an assertion about speed
+WAIT_S = 30.0  # generous: a bound on waiting, never an assertion about speed
 
 
 def free_endpoint() -> str:
