@@ -25,17 +25,20 @@ from bar.validation import validate_path
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "configs" / "bar_lite_can.yaml"
 BAR = [sys.executable, "-m", "bar.cli.main"]
-LOADED_MACHINE = (("reply_timeout_ms: 30 ", "reply_timeout_ms: 500 "),
-                  ("can_timeout_ms: 200 ", "can_timeout_ms: 2000 "))
+LOADED_MACHINE = (("reply_timeout_ms: 30 ", "reply_timeout_ms: 1000 "),
+                  ("can_timeout_ms: 200 ", "can_timeout_ms: 5000 "))
 """What a busy test machine needs of the simulated motors' deadlines.
 
 The simulated firmware answers from a thread of the test's own process (issue 13 moves it
-to a process of its own); on a loaded 2-core machine that thread can be descheduled for
-longer than the shipped 30 ms reply timeout and 200 ms firmware watchdog, which is the test
-machine failing, not the driver. These tests check the session's sequence and reports, not
-real-time deadlines, so their copy of the robot waits 500 ms for a reply and 2 s before the
-firmware goes limp. The deadlines themselves are tested in tests/unit/hardware/mit.
+to a process of its own); on a loaded 2-core machine that thread, or the loop's start, can be
+held up for longer than the shipped 30 ms reply timeout, 50 ms stale-state limit and 200 ms
+firmware watchdog (seen: 680 ms between entering motor mode and the first tick), which is
+the test machine failing, not the driver. These tests check the session's sequence and
+reports, not real-time deadlines, so their copy of the robot takes the longest deadlines the
+validator allows: 1 s for a reply and for a stale joint state, 5 s for the firmware watchdog.
+The deadlines themselves are tested in tests/unit/hardware/mit and tests/unit/safety.
 """
+LOADED_MACHINE_SAFETY = "\nsafety:\n  state_timeout_ms: 1000\n"
 SESSION = "0.3:damp,0.6:start_locomotion,0.8:load,5.0:start_locomotion,5.6:damp,6.0:quit"
 
 
@@ -46,7 +49,8 @@ def can_robot(tmp_path: Path) -> Path:
     for old, new in LOADED_MACHINE:
         assert old in text, old
         text = text.replace(old, new)
-    path.write_text(text)
+    assert "\nsafety:" not in text
+    path.write_text(text + LOADED_MACHINE_SAFETY)
     return path
 
 
