@@ -83,7 +83,8 @@ def build_parser(only: str | None = None, *, every: bool = True) -> argparse.Arg
     from bar.version import __version__
 
     parser = argparse.ArgumentParser(
-        prog="bar", description="Statechart-driven controllers for MIT-mode humanoids."
+        prog="bar", description="Statechart-driven controllers for MIT-mode humanoids.",
+        allow_abbrev=False,  # `bar can encode --v 1.0` is the velocity, not --verbose/--version
     )
     parser.add_argument("-v", "--verbose", action="store_true", help="log more")
     parser.add_argument("--version", action="version", version=f"bar {__version__}")
