@@ -75,7 +75,10 @@ def test_a_signal_at_any_moment_of_bar_sim_record_leaves_a_readable_mcap_and_no_
         tmp_path: Path, moment: str, sig: int, code: int) -> None:
     config = bar_lite_on_own_port(tmp_path)
     record, summary = tmp_path / "run.mcap", tmp_path / "summary.json"
-    proc = spawn("sim", str(config), "--record", str(record), "--summary", str(summary))
+    # The plot keeps bar sim writing outputs for a while after the loop's report (matplotlib),
+    # so a signal sent right after "transitions:" arrives while it still writes them.
+    plot = ["--plot", str(tmp_path / "run.png")] if moment == "while writing the outputs" else []
+    proc = spawn("sim", str(config), "--record", str(record), "--summary", str(summary), *plot)
     assert proc.stdout is not None and proc.stderr is not None
     runner = None
     try:
@@ -84,7 +87,11 @@ def test_a_signal_at_any_moment_of_bar_sim_record_leaves_a_readable_mcap_and_no_
             read_until(proc.stderr, " remote")  # the progress bar, in START_REMOTE
         elif moment == "while writing the outputs":
             read_until(proc.stdout, "transitions:")  # the loop has ended
+        # Stopped while the signal is sent, so it lands at the moment read above, however
+        # slowly this test was scheduled after reading it.
+        os.kill(proc.pid, signal.SIGSTOP)
         proc.send_signal(sig)
+        os.kill(proc.pid, signal.SIGCONT)
         out, err = proc.communicate(timeout=60)
         assert proc.returncode == code, out + err
         _no_traceback(err)

@@ -52,7 +52,7 @@ def test_the_g1_policy_stands_10_s_then_walks_1_5_m_at_0_5_m_s(g1: Path, start: 
     assert ran.returncode == 0, ran.stdout + ran.stderr
     state = "locomotion" if start == "start_locomotion" else "remote"
     assert [t["to"] for t in stood["transitions"]] == ["damping", "standby", state, "finished"]
-    base = stood["extra"]["base"]
+    base = stood["base"]
     assert base["fell"] is False, base
     assert base["support_released_by"] == f"entered {state}"
     assert stood["safety_events"] == [], stood["safety_events"]
@@ -62,7 +62,7 @@ def test_the_g1_policy_stands_10_s_then_walks_1_5_m_at_0_5_m_s(g1: Path, start: 
 
     ran, walked = sim(g1, f"{head},{walk}:cmd_vel:0.5:0:0,{walk + 5.0}:quit")
     assert ran.returncode == 0, ran.stdout + ran.stderr
-    after = walked["extra"]["base"]
+    after = walked["base"]
     assert after["fell"] is False, after
     assert walked["safety_events"] == []
     if start == "start_remote":
