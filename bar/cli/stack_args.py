@@ -9,10 +9,15 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from bar.cli.mode import transport_of
 from bar.cli.validate import DEFAULT_CONFIG
+from bar.errors import BarError
 from bar.introspect.client import StackClient
+
+if TYPE_CHECKING:
+    from bar.transport.spec import TransportSpec
 
 
 def add_stack_options(p: argparse.ArgumentParser) -> None:
@@ -21,20 +26,31 @@ def add_stack_options(p: argparse.ArgumentParser) -> None:
                    help="robot file whose transport section says where the stack listens")
     p.add_argument("--connect", action="append", metavar="ENDPOINT",
                    help="the stack's Zenoh endpoint (default: the config's transport.listen)")
+    p.add_argument("--robot", metavar="NAME",
+                   help="the robot to reach (default: the robot file's robot.name)")
     p.add_argument("--timeout", type=float, default=5.0, metavar="S",
                    help="seconds to wait for the answer (default 5)")
 
 
-def stack_address(args: argparse.Namespace) -> tuple[list[str], str]:
-    """(endpoints, key prefix) of the stack the options name."""
-    if args.connect:
-        prefix = transport_of(args.config).key_prefix if Path(args.config).is_file() else "bar"
-        return list(args.connect), prefix
-    spec = transport_of(args.config)
-    return spec.peer_endpoints(), spec.key_prefix
+def stack_transport(args: argparse.Namespace) -> TransportSpec:
+    """The transport spec of the stack the options name, its namespace resolved as
+    ``bar mode`` resolves it: ``--robot``, else the file's namespace or robot name."""
+    from bar.transport.spec import TransportSpec, namespace_of
+
+    if args.connect and not Path(args.config).is_file():
+        spec = TransportSpec()
+    else:
+        spec = transport_of(args.config)
+    robot = getattr(args, "robot", None)
+    if robot is not None:
+        if not robot:
+            raise BarError("--robot needs a robot name")
+        spec = spec.model_copy(update={"namespace": namespace_of(robot)})
+    return spec
 
 
 def client_for(args: argparse.Namespace) -> StackClient:
     """The client the command line asks for (use it as a context manager)."""
-    endpoints, prefix = stack_address(args)
-    return StackClient(endpoints, prefix, args.timeout)
+    spec = stack_transport(args)
+    endpoints = list(args.connect) if args.connect else spec.peer_endpoints()
+    return StackClient(endpoints, spec.key_space(), args.timeout, auth=spec.auth)

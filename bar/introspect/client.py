@@ -16,10 +16,14 @@ from bar.introspect.server import introspection_key
 class StackClient:
     """A Zenoh client session to one stack; ``with StackClient(...) as c: c.ask("status")``."""
 
-    def __init__(self, endpoints: list[str], prefix: str, timeout: float = 5.0) -> None:
+    def __init__(self, endpoints: list[str], prefix: str, timeout: float = 5.0,
+                 auth: Any = None) -> None:
         self.endpoints = endpoints
         self.prefix = prefix
+        """The stack's key space, ``bar/<robot>`` (:meth:`TransportSpec.key_space`)."""
         self.timeout = timeout
+        self.auth = auth
+        """The robot file's ``transport.auth``: the credentials this client presents."""
         self.bridge: Any = None
 
     def __enter__(self) -> StackClient:
@@ -27,7 +31,7 @@ class StackClient:
         from bar.transport.zenoh_bridge import TransportError, ZenohBridge
 
         self.bridge = ZenohBridge(Bus(), connect=self.endpoints, mode="client",
-                                  key_prefix=self.prefix)
+                                  key_prefix=self.prefix, auth=self.auth)
         try:
             self.bridge.open()
         except TransportError:
