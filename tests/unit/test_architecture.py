@@ -42,8 +42,6 @@ RANK = {unit: i for i, layer in enumerate(LAYERS) for unit in layer}
 
 KNOWN_EXCEPTIONS: set[tuple[str, str]] = {
     # (importing module, imported module). Each one is tracked in issue 10.
-    # A cycle inside hardware: the MIT spec builds its driver (issue 10 item 7).
-    ("bar.hardware.mit.spec", "bar.hardware.mit.driver"),
 }
 
 

@@ -38,7 +38,7 @@ import threading
 import time
 from collections.abc import Sequence
 from types import FrameType
-from typing import Any
+from typing import Any, Protocol
 
 import can
 import numpy as np
@@ -58,20 +58,50 @@ from bar.hardware.mit.codec import (
 )
 from bar.hardware.mit.faults import MotorFaults
 from bar.hardware.mit.keeper import KEEP_AT_MOST_S, Keeper
-from bar.hardware.mit.mapping import MotorMap
-from bar.hardware.mit.sim_motors import SimulatedMotors
+from bar.hardware.mit.mapping import Motor, MotorMap
+from bar.hardware.mit.sim_motors import SimulatedMotors, SimulationSpec
 from bar.hardware.mit.sim_process import FirmwareProcesses
-from bar.hardware.mit.spec import MitCanHardwareSpec
 
 log = logging.getLogger(__name__)
 
-__all__ = ["KEEP_AT_MOST_S", "BusCounters", "Counters", "MitCanHardware"]
+__all__ = ["KEEP_AT_MOST_S", "BusCounters", "Counters", "DriverSettings", "MitCanHardware"]
+
+
+class DriverSettings(Protocol):
+    """What the driver reads from its configuration.
+
+    :class:`~bar.hardware.mit.spec.MitCanHardwareSpec` provides it; the driver names only
+    this protocol, so the spec can build the driver without the two importing each other.
+    """
+
+    reply_timeout_ms: float
+    reply_window_ms: float
+    start_timeout_ms: float
+    start_attempts: int
+    send_timeout_ms: float
+    simulation: SimulationSpec
+
+    def resolve(self, joints: Sequence[JointLimits]) -> tuple[list[Motor], list[tuple[str, str]]]:
+        """The motor for each joint, and the problems found resolving them."""
+        ...
+
+    def buses(self) -> list[str]:
+        """The bus names the motors are on, in order."""
+        ...
+
+    def simulated(self, bus: str) -> bool:
+        """Whether the bus is simulated firmware rather than a real interface."""
+        ...
+
+    def bus_settings(self, bus: str) -> tuple[str, int, dict[str, Any]]:
+        """python-can interface, bitrate and extra options for one bus."""
+        ...
 
 
 class MitCanHardware:
     """MIT-mode CAN motors behind the :class:`~bar.hardware.Hardware` protocol."""
 
-    def __init__(self, spec: MitCanHardwareSpec, joints: Sequence[JointLimits]) -> None:
+    def __init__(self, spec: DriverSettings, joints: Sequence[JointLimits]) -> None:
         motors, problems = spec.resolve(joints)
         if problems:
             raise HardwareError("; ".join(message for _, message in problems))
