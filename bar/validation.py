@@ -156,8 +156,12 @@ def _raw_facts(data: dict[str, object]) -> ControllerFacts | None:
     return ControllerFacts(types=types, fallbacks=fallbacks, mode_controllers=modes, kinds=kinds)
 
 
-def validate_path(path: str | Path) -> Report:
-    """Check one file completely."""
+def validate_path(path: str | Path, *, open_files: bool = True) -> Report:
+    """Check one file completely.
+
+    ``open_files=False`` (``bar diagram``) leaves out the checks that open the model and
+    policy files the robot file names: drawing the chart needs none of them.
+    """
     path = Path(path)
     report = Report(path)
     if _is_chart_file(path):
@@ -173,7 +177,7 @@ def validate_path(path: str | Path) -> Report:
     if loaded is None:
         report.problems += _chart_problems_of_broken_file(path)
         return report
-    report.problems += check_loaded(loaded)
+    report.problems += check_loaded(loaded, open_files=open_files)
     cpath = chart_path(loaded)
     try:
         report.chart = load_chart(cpath)

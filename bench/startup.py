@@ -24,6 +24,8 @@ COMMANDS = {
     "bar --help": ["--help"],
     "bar --version": ["--version"],
     "bar validate configs/bar_lite.yaml": ["validate", "configs/bar_lite.yaml"],
+    "bar validate configs/bar_lite_can.yaml": ["validate", "configs/bar_lite_can.yaml"],
+    "bar diagram configs/bar_lite.yaml": ["diagram", "configs/bar_lite.yaml"],
 }
 AIM = 2.0
 

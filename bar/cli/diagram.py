@@ -1,7 +1,9 @@
 """``bar diagram [FILE] --format mermaid|dot|svg|scxml [-o OUT]``: draw the statechart.
 
 FILE is a robot file (its ``mode_manager.statechart`` is drawn) or a statechart file; the
-default is the bar_lite robot. The file is validated like ``bar validate`` first. Exit 0
+default is the bar_lite robot. The file is validated like ``bar validate`` first, except
+for the checks that open the model and policy files it names (a diagram needs none of them,
+nor MuJoCo or onnxruntime to read them; ``bar validate`` runs those). Exit 0
 when the diagram was written, 1 when the file is invalid (its problems are printed) or the
 diagram cannot be made (e.g. ``svg`` without Graphviz), 2 when FILE cannot be read or OUT
 cannot be written.
@@ -52,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"bar diagram: cannot read {args.file}: no such file or not readable",
               file=sys.stderr)
         return 2
-    report = validate_path(path)
+    report = validate_path(path, open_files=False)
     if report.problems or report.chart is None:
         for problem in report.problems:
             print(problem, file=sys.stderr)

@@ -98,20 +98,27 @@ class Check:
     phase: Phase
     run: CheckFn
     doc: str
+    opens_files: bool = False
+    """It opens the files the robot file names (a model, a policy): skipped by ``bar diagram``,
+    which draws the chart and needs none of them (nor MuJoCo or onnxruntime to read them)."""
 
 
 _CHECKS: dict[str, Check] = {}
 
 
-def check(name: str, phase: Phase = Phase.FILE) -> Callable[[CheckFn], CheckFn]:
-    """Register the decorated function as the check ``name`` (unique) of ``phase``."""
+def check(name: str, phase: Phase = Phase.FILE, *, opens_files: bool = False
+          ) -> Callable[[CheckFn], CheckFn]:
+    """Register the decorated function as the check ``name`` (unique) of ``phase``.
+
+    ``opens_files`` marks a check that reads the model or policy files the robot file names.
+    """
 
     def register(fn: CheckFn) -> CheckFn:
         if name in _CHECKS:
             raise ValueError(f"a check named {name!r} is already registered "
                              f"({_CHECKS[name].run.__module__}.{_CHECKS[name].run.__qualname__})")
         doc = (fn.__doc__ or "").strip().splitlines()
-        _CHECKS[name] = Check(name, phase, fn, doc[0] if doc else "")
+        _CHECKS[name] = Check(name, phase, fn, doc[0] if doc else "", opens_files)
         return fn
 
     return register
@@ -131,7 +138,11 @@ def registered(phase: Phase | None = None) -> list[Check]:
     return [c for c in _CHECKS.values() if phase is None or c.phase is phase]
 
 
-def run_checks(phase: Phase, ctx: CheckContext) -> None:
-    """Run every check of ``phase`` on ``ctx``, in registration order."""
+def run_checks(phase: Phase, ctx: CheckContext, *, open_files: bool = True) -> None:
+    """Run every check of ``phase`` on ``ctx``, in registration order.
+
+    ``open_files=False`` skips the checks that open the files the robot file names.
+    """
     for c in registered(phase):
-        c.run(ctx)
+        if open_files or not c.opens_files:
+            c.run(ctx)

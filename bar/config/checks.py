@@ -223,7 +223,7 @@ def check_tick_rate(ctx: CheckContext) -> None:
                         f"rate {config.controller_manager.update_rate}")
 
 
-@check("hardware", Phase.LOADED)
+@check("hardware", Phase.LOADED, opens_files=True)
 def check_hardware(ctx: CheckContext) -> None:
     """The hardware section against the robot and the rate (its spec's ``problems()``)."""
     loaded = ctx.loaded
@@ -238,7 +238,7 @@ def check_hardware(ctx: CheckContext) -> None:
         ctx.checker.add(("hardware", key), message)
 
 
-@check("controllers.policies", Phase.LOADED)
+@check("controllers.policies", Phase.LOADED, opens_files=True)
 def check_policies(ctx: CheckContext) -> None:
     """Each in-process ONNX policy against its controller, the robot and the control rate."""
     from bar.controllers.rl_policy import RLPolicyParams, onnx_problems  # onnxruntime: lazy
@@ -252,7 +252,7 @@ def check_policies(ctx: CheckContext) -> None:
                 ctx.checker.add((*_params_path(name), key), message)
 
 
-@check("policy_runner", Phase.LOADED)
+@check("policy_runner", Phase.LOADED, opens_files=True)
 def check_policy_runner(ctx: CheckContext) -> None:
     """The ``policy_runner:`` section against the robot, without starting a runner."""
     from bar.config.policy_runner import runner_problems  # the policy engine: lazy

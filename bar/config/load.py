@@ -107,13 +107,17 @@ def _check_ros2_file(
     run_checks(Phase.FILE, CheckContext(checker, registry, {}, None, None, cm, usable, validated))
 
 
-def check_loaded(loaded: LoadedConfig, registry: ControllerRegistry | None = None
-                 ) -> list[Problem]:
-    """The problems of a loaded robot file found by the checks that open the files it names."""
+def check_loaded(loaded: LoadedConfig, registry: ControllerRegistry | None = None,
+                 *, open_files: bool = True) -> list[Problem]:
+    """The problems of a loaded robot file found by the checks that need it whole.
+
+    ``open_files=False`` skips those that open the files it names (model, policies).
+    """
     checker = Checker(loaded.positions)
     run_checks(Phase.LOADED, CheckContext(
         checker, registry or default_registry(), loaded.raw, loaded.config, loaded.robot,
-        loaded.config.controller_manager, loaded.params, loaded.params, loaded))
+        loaded.config.controller_manager, loaded.params, loaded.params, loaded),
+        open_files=open_files)
     return checker.problems
 
 

@@ -25,22 +25,20 @@ import logging
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Literal
+from typing import Literal, Protocol
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
-from pydantic import Field
 
 from bar.control.interfaces import DAMPING, EFFORT, POSITION, STIFFNESS, VELOCITY
 from bar.control.limits import JointLimits
 from bar.errors import HardwareError
 from bar.hardware.base import HardwareState
-from bar.hardware.mujoco_base import FELL_FRACTION, BaseWatch
+from bar.hardware.mujoco_base import BaseWatch
 from bar.hardware.mujoco_imu import find_imu, level_mount
 from bar.hardware.mujoco_model import ModelError, load_model
 from bar.hardware.piano_sensor import KeyboardSensor
-from bar.spec import StrictSpec
 
 log = logging.getLogger(__name__)
 
@@ -51,78 +49,31 @@ INSTABILITY_WARNINGS = tuple(
 """MuJoCo resets the simulation when it sees these; for bar they mean it went unstable."""
 
 
-class SupportSpec(StrictSpec):
-    """``hardware.support``: a simulated gantry for a floating base (see docs/sim.md)."""
+class MujocoSettings(Protocol):
+    """What the simulation reads from its configuration.
 
-    type: Literal["weld"] = Field(
-        default="weld", description="weld: the base held at its starting pose until released."
-    )
-    release_on_states: list[str] = Field(
-        default_factory=list,
-        description="Release when the statechart enters one of these states (bar sim).",
-    )
+    :class:`~bar.hardware.mujoco_spec.MujocoHardwareSpec` provides it; naming only this
+    protocol lets the spec build the simulation without the two importing each other.
+    """
 
+    base: Literal["fixed", "floating"]
+    base_body: str | None
+    timestep: float | None
+    keyframe: str | None
+    integrator: Literal["Euler", "implicit", "implicitfast", "RK4"] | None
+    fall_height_fraction: float
+    imu_orientation_sensor: str | None
+    imu_gyro_sensor: str | None
+    imu_accelerometer_sensor: str | None
 
-class MujocoHardwareSpec(StrictSpec):
-    """The ``hardware:`` section for ``type: mujoco``."""
-
-    type: Literal["mujoco"] = "mujoco"
-    model: str = Field(description="MJCF file, relative to the robot file.")
-    base: Literal["fixed", "floating"] = Field(
-        default="fixed", description="fixed: on its stand; floating: a free joint on the base."
-    )
-    base_body: str | None = Field(
-        default=None, description="The base body; default: the first body with joints."
-    )
-    timestep: float | None = Field(
-        default=None, ge=1e-5, le=0.1,
-        description="Physics step, s, [1e-5, 0.1]; default: the model's.",
-    )
-    keyframe: str | None = Field(default=None, description="Initial state from this keyframe.")
-    support: SupportSpec | None = Field(
-        default=None,
-        description="Hold a floating base until released; null = none; ignored on a fixed base.",
-    )
-    fall_height_fraction: float = Field(
-        default=FELL_FRACTION, gt=0, lt=1,
-        description="A floating base lower than this fraction of its standing height fell.",
-    )
-    integrator: Literal["Euler", "implicit", "implicitfast", "RK4"] | None = Field(
-        default=None,
-        description="MuJoCo's integrator; default: the model's (bar init writes implicitfast "
-                    "for a model on Euler, which integrates the MIT damping explicitly).",
-    )
-    imu_orientation_sensor: str | None = Field(
-        default=None, description="framequat sensor; default: found in the model (below)."
-    )
-    imu_gyro_sensor: str | None = Field(
-        default=None, description="gyro sensor; default: found in the model."
-    )
-    imu_accelerometer_sensor: str | None = Field(
-        default=None, description="accelerometer sensor; default: found in the model."
-    )
+    @property
+    def holds_base(self) -> bool:
+        """Whether a support holds the floating base until released."""
+        ...
 
     def model_path(self, base_dir: Path) -> Path:
         """The MJCF file."""
-        return (base_dir / self.model).resolve()
-
-    def create(self, joints: Sequence[JointLimits], base_dir: Path) -> MujocoHardware:
-        """Compile the model for ``joints``; raises :class:`ModelError` plainly."""
-        return MujocoHardware(self, joints, base_dir)
-
-    def problems(
-        self, joints: Sequence[JointLimits], base_dir: Path, update_rate: float
-    ) -> list[tuple[str, str]]:
-        """What ``bar validate`` reports: the model compiles, joints match, steps fit a tick."""
-        try:
-            hw = MujocoHardware(self, joints, base_dir)
-        except ModelError as exc:
-            return [("model", str(exc))]
-        try:
-            hw.substeps(1.0 / update_rate)
-        except HardwareError as exc:
-            return [("timestep", str(exc))]
-        return []
+        ...
 
 
 def substeps_for(period: float, timestep: float) -> int:
@@ -142,15 +93,12 @@ class MujocoHardware:
     """A MuJoCo simulation behind the :class:`~bar.hardware.SimulatedHardware` protocol."""
 
     def __init__(
-        self, spec: MujocoHardwareSpec, joints: Sequence[JointLimits], base_dir: Path
+        self, spec: MujocoSettings, joints: Sequence[JointLimits], base_dir: Path
     ) -> None:
         self.spec = spec
         self.path = spec.model_path(base_dir)
-        # A support on a fixed base has nothing to hold: the robot file can switch base with
-        # one word (bar_lite.yaml carries one for its floating variant).
         loaded = load_model(self.path, joints, spec.base, spec.base_body, spec.timestep,
-                            support=spec.support is not None and spec.base == "floating",
-                            integrator=spec.integrator)
+                            support=spec.holds_base, integrator=spec.integrator)
         self.model = loaded.model
         self.data = mujoco.MjData(self.model)
         self.floating = loaded.floating

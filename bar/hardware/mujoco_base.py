@@ -29,16 +29,13 @@ import numpy as np
 FREE_FALL_MARGIN_M = 0.5
 """How far below the robot's own lowest point at start the base must drop to be falling
 through empty space (no floor)."""
-FELL_FRACTION = 0.5
-"""Default ``hardware.fall_height_fraction``: a base lower than this fraction of its
-standing height (above the robot's lowest point at start) has fallen."""
 
 
 class BaseWatch:
     """Support weld and base motion of one floating-base simulation."""
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, body_id: int,
-                 support_id: int | None, fall_height_fraction: float = FELL_FRACTION) -> None:
+                 support_id: int | None, fall_height_fraction: float) -> None:
         self.model = model
         self.data = data
         self.body_id = body_id

@@ -13,10 +13,30 @@
 * :mod:`~bar.hardware.mit.canbus` — opening buses with plain errors, scanning for ids.
 """
 
-from bar.hardware.mit.driver import Counters, MitCanHardware
+
+from __future__ import annotations
+
+from importlib import import_module
+from typing import TYPE_CHECKING, Any
+
 from bar.hardware.mit.motors import PRESETS, MotorModel
 from bar.hardware.mit.sim_motors import SimulatedMotor, SimulatedMotors, SimulationSpec
 from bar.hardware.mit.spec import MitCanHardwareSpec
+
+if TYPE_CHECKING:
+    from bar.hardware.mit.driver import Counters, MitCanHardware
+
+# The driver (buses, the simulated firmware's processes) loads on first use, so checking a
+# robot file imports only the spec.
+_DRIVER = ("Counters", "MitCanHardware")
+
+
+def __getattr__(name: str) -> Any:
+    """The driver's names, imported when first asked for (PEP 562)."""
+    if name in _DRIVER:
+        return getattr(import_module("bar.hardware.mit.driver"), name)
+    raise AttributeError(f"module 'bar.hardware.mit' has no attribute {name!r}")
+
 
 __all__ = [
     "PRESETS",

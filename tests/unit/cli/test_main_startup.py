@@ -46,11 +46,23 @@ def test_bar_help_imports_no_heavy_library_and_not_numpy() -> None:
 
 
 def test_bar_validate_imports_neither_onnxruntime_zenoh_nor_matplotlib() -> None:
-    # mujoco is still imported: bar.config's hardware union imports bar.hardware.mujoco,
-    # which imports mujoco at its top (docs/performance.md, start-up).
+    # mujoco is imported here because validating a MuJoCo robot compiles its model; the
+    # robot files of other hardware do not import it (below).
     code, modules = imported_by("validate", "configs/bar_lite.yaml")
     assert code == 0
     assert not modules & {"onnxruntime", "zenoh", "matplotlib"}
+
+
+def test_bar_validate_of_a_can_robot_does_not_import_mujoco() -> None:
+    code, modules = imported_by("validate", "configs/bar_lite_can.yaml")
+    assert code == 0
+    assert not modules & {"mujoco", "onnxruntime", "zenoh", "matplotlib"}
+
+
+def test_bar_diagram_imports_no_simulator_policy_engine_transport_or_plotting() -> None:
+    code, modules = imported_by("diagram", "configs/bar_lite.yaml")
+    assert code == 0
+    assert not modules & {"mujoco", "onnxruntime", "zenoh", "matplotlib"}
 
 
 def test_every_command_help_line_is_the_one_its_module_registers() -> None:

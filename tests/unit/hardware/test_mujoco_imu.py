@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from bar.control import JointLimits
-from bar.hardware.mujoco import MujocoHardwareSpec
 from bar.hardware.mujoco_model import ModelError
+from bar.hardware.mujoco_spec import MujocoHardwareSpec
 from bar.safety import tilt_from_quaternion
 
 # A floating box with an IMU site lying on its side (as Apptronik Apollo's does), and a

@@ -8,6 +8,7 @@ import pytest
 from bar.control import JointLimits
 from bar.hardware.base import HardwareState
 from bar.hardware.mujoco_base import BaseWatch
+from bar.hardware.mujoco_spec import FELL_FRACTION
 from bar.msgs import FaultKind
 from bar.safety import SafetyMonitor, SafetySpec
 from bar.transport import Bus
@@ -35,7 +36,7 @@ def _pole() -> tuple[mujoco.MjModel, mujoco.MjData, BaseWatch]:
     model = mujoco.MjModel.from_xml_string(POLE)
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
-    watch = BaseWatch(model, data, model.body("pole").id, None)
+    watch = BaseWatch(model, data, model.body("pole").id, None, FELL_FRACTION)
     watch.start()
     return model, data, watch
 
