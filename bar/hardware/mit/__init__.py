@@ -20,21 +20,24 @@ from importlib import import_module
 from typing import TYPE_CHECKING, Any
 
 from bar.hardware.mit.motors import PRESETS, MotorModel
-from bar.hardware.mit.sim_motors import SimulatedMotor, SimulatedMotors, SimulationSpec
+from bar.hardware.mit.simulation_spec import SimulationSpec
 from bar.hardware.mit.spec import MitCanHardwareSpec
 
 if TYPE_CHECKING:
     from bar.hardware.mit.driver import Counters, MitCanHardware
+    from bar.hardware.mit.sim_motors import SimulatedMotor, SimulatedMotors
 
-# The driver (buses, the simulated firmware's processes) loads on first use, so checking a
-# robot file imports only the spec.
-_DRIVER = ("Counters", "MitCanHardware")
+# The driver and the simulated firmware (python-can, threads, processes) load on first use,
+# so checking a robot file imports only the spec.
+_LAZY = {"Counters": "bar.hardware.mit.driver", "MitCanHardware": "bar.hardware.mit.driver",
+         "SimulatedMotor": "bar.hardware.mit.sim_motors",
+         "SimulatedMotors": "bar.hardware.mit.sim_motors"}
 
 
 def __getattr__(name: str) -> Any:
-    """The driver's names, imported when first asked for (PEP 562)."""
-    if name in _DRIVER:
-        return getattr(import_module("bar.hardware.mit.driver"), name)
+    """The driver's and the simulated firmware's names, imported when first asked (PEP 562)."""
+    if name in _LAZY:
+        return getattr(import_module(_LAZY[name]), name)
     raise AttributeError(f"module 'bar.hardware.mit' has no attribute {name!r}")
 
 

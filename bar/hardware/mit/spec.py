@@ -28,14 +28,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
-from can.interfaces import VALID_INTERFACES
 from pydantic import Field, field_validator
 
 from bar.control.limits import JointLimits
 from bar.hardware.mit.codec import ReplyFormat
 from bar.hardware.mit.mapping import ModelSpec, Motor, MotorSpec, resolve_model, resolve_motor
 from bar.hardware.mit.motors import MotorModel, known_models
-from bar.hardware.mit.sim_motors import SimulationSpec
+from bar.hardware.mit.simulation_spec import SimulationSpec
 from bar.spec import StrictSpec
 from bar.suggest import did_you_mean
 
@@ -48,6 +47,9 @@ BITS_PER_FRAME = 125
 
 
 def _check_interface(name: str) -> str:
+    # python-can is imported for its list only when a file names an interface.
+    from can.interfaces import VALID_INTERFACES
+
     if name not in VALID_INTERFACES:
         hint = did_you_mean(name, sorted(VALID_INTERFACES))
         raise ValueError(f"unknown python-can interface {name!r}{hint} "
