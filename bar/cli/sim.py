@@ -25,6 +25,7 @@ from bar.cli.stops import STOPS, exit_code, signal_name
 from bar.cli.validate import DEFAULT_CONFIG
 from bar.errors import BarError
 from bar.hardware import MujocoHardware, SimulatedHardware
+from bar.hardware.base import WatchesFloatingBase
 from bar.hardware.mujoco_base import format_base, release_markers
 from bar.introspect.server import IntrospectionServer
 from bar.record import McapRecorder, plot_recording
@@ -234,7 +235,7 @@ def _run(args: argparse.Namespace, script: list[ScriptEvent], loop: ControlLoop,
     hardware = loop.stack.hardware
 
     def diverged() -> str:
-        return str(getattr(hardware, "diverged", ""))
+        return hardware.diverged if isinstance(hardware, WatchesFloatingBase) else ""
 
     def stopped_by() -> str:
         first = STOPS.first
@@ -286,8 +287,7 @@ def _run(args: argparse.Namespace, script: list[ScriptEvent], loop: ControlLoop,
         summary.interrupted, summary.stopped_by = True, stopped_by()
     if remote_runner is not None:
         summary.extra["remote_runner"] = remote_runner.summary(loop)
-    base_summary = getattr(hardware, "base_summary", None)
-    if base_summary is not None and (base := base_summary()) is not None:
+    if isinstance(hardware, WatchesFloatingBase) and (base := hardware.base_summary()) is not None:
         summary.base = base
     if not args.quiet:
         err.say("")

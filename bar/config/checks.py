@@ -25,6 +25,7 @@ from bar.config.check_registry import CM_PATH, CheckContext, Checker, Phase, che
 from bar.config.schema import claims_commands
 from bar.control.switching import rate_divisor
 from bar.files.yaml_source import KeyPath
+from bar.hardware.mujoco_spec import MujocoHardwareSpec
 from bar.modes.joy import binding_problems
 from bar.suggest import did_you_mean
 
@@ -228,10 +229,7 @@ def check_hardware(ctx: CheckContext) -> None:
     """The hardware section against the robot and the rate (its spec's ``problems()``)."""
     loaded = ctx.loaded
     assert loaded is not None
-    hardware_problems = getattr(loaded.config.hardware, "problems", None)
-    if hardware_problems is None:
-        return
-    for key, message in hardware_problems(
+    for key, message in loaded.config.hardware.problems(
         loaded.robot.joint_limits(), loaded.path.parent,
         loaded.config.controller_manager.update_rate,
     ):
@@ -280,8 +278,8 @@ def check_support_release_states(
     checker: Checker, hardware: Any, states: Collection[str]
 ) -> None:
     """``hardware.support.release_on_states`` names states the statechart has."""
-    support = getattr(hardware, "support", None)
-    named = getattr(support, "release_on_states", None) or []
+    named = (hardware.support.release_on_states
+             if isinstance(hardware, MujocoHardwareSpec) and hardware.support is not None else [])
     known = sorted(states)
     for i, state in enumerate(named):
         if state not in states:

@@ -8,17 +8,25 @@ test with ``isinstance`` (once, not per tick) instead of probing attributes:
   advance physics in lockstep with the controllers (and the stack picks a simulated clock);
 * :class:`HasDiagnostics` — ``diagnostics()``, values for ``/diagnostics``;
 * :class:`HasCounters` — ``counters``, events counted while running, printed at exit;
-* :class:`HasExitReport` — ``exit_report``, a line about the shutdown, printed at exit.
+* :class:`HasExitReport` — ``exit_report``, a line about the shutdown, printed at exit;
+* :class:`HasBusCounters` — ``bus_counters()``, frame counters per bus for the summary;
+* :class:`HasMotorFaults` — ``faults.history``, the motors' fault events, printed once each;
+* :class:`HasFirmwareSimulation` — ``sim``, simulated motor firmware (where it runs);
+* :class:`WatchesFloatingBase` — a simulated base: support, falls, the summary's ``base``;
+* :class:`ExposesMujoco` — MuJoCo's model and data, for ground truth a robot lacks.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from bar.hardware.mujoco_base import BaseWatch
 
 
 @dataclass(slots=True)
@@ -119,3 +127,100 @@ class HasExitReport(Protocol):
     """Hardware with a line to print about its shutdown (empty: nothing to say)."""
 
     exit_report: str
+
+
+@runtime_checkable
+class HasBusCounters(Protocol):
+    """Hardware on buses that counts frames per bus (the summary's ``buses``)."""
+
+    def bus_counters(self) -> dict[str, dict[str, int]]:
+        """Bus name → counter name → count."""
+        ...
+
+
+@runtime_checkable
+class FaultEventLike(Protocol):
+    """One motor fault event: when, which joint and motor, what (read-only)."""
+
+    @property
+    def t(self) -> float: ...
+    @property
+    def joint(self) -> str: ...
+    @property
+    def motor(self) -> str: ...
+    @property
+    def message(self) -> str: ...
+
+    def line(self) -> str:
+        """The event as one line of text."""
+        ...
+
+
+@runtime_checkable
+class FaultLog(Protocol):
+    """The motors' fault events, oldest first (appended while running)."""
+
+    history: Sequence[FaultEventLike]
+
+
+@runtime_checkable
+class HasMotorFaults(Protocol):
+    """Hardware whose motors report faults."""
+
+    faults: FaultLog
+
+
+@runtime_checkable
+class FirmwareSimulation(Protocol):
+    """Simulated motor firmware behind a real driver."""
+
+    placement: str
+    """Where it runs (threads, processes on which CPUs); empty until started."""
+
+    @property
+    def pids(self) -> dict[str, int]:
+        """Process ids of the firmware's processes (empty when it runs in threads)."""
+        ...
+
+
+@runtime_checkable
+class HasFirmwareSimulation(Protocol):
+    """A driver that may talk to simulated firmware (``sim`` is None on real motors)."""
+
+    sim: FirmwareSimulation | None
+
+
+@runtime_checkable
+class WatchesFloatingBase(Protocol):
+    """A simulation that watches its base: a support to release, falls, the ``base`` summary."""
+
+    base: BaseWatch | None
+    """The floating base's watch; None for a fixed base."""
+
+    @property
+    def diverged(self) -> str:
+        """Why the simulation cannot go on (unstable, an unexpected fall), or ``""``."""
+        ...
+
+    def release_support(self, t: float, by: str) -> str:
+        """Let go of the base's support (once); what happened."""
+        ...
+
+    def expect_fall(self, t: float) -> str:
+        """From ``t`` on, a fall is expected (script ``T:expect_fall``); what happened."""
+        ...
+
+    def base_summary(self) -> dict[str, object] | None:
+        """The run summary's ``base`` object (floating bases only)."""
+        ...
+
+
+@runtime_checkable
+class ExposesMujoco(Protocol):
+    """A MuJoCo simulation's model and data, for ground truth a real robot does not have."""
+
+    model: Any
+    data: Any
+    base_body: str
+    floating: bool
+

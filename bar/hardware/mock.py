@@ -49,6 +49,15 @@ class MockHardwareSpec(StrictSpec):
         """The backend for a robot with ``joints`` (``base_dir``: the robot file's folder)."""
         return MockHardware(self, [j.name for j in joints], [j.effort_max for j in joints])
 
+    def problems(
+        self, joints: Sequence[JointLimits], base_dir: Path, update_rate: float
+    ) -> list[tuple[str, str]]:
+        """What ``bar validate`` reports under ``hardware:``: the initial pose fits the robot."""
+        if self.initial_position is not None and len(self.initial_position) != len(joints):
+            return [("initial_position", f"{len(self.initial_position)} values for "
+                     f"{len(joints)} joints")]
+        return []
+
 
 class MockHardware:
     """Simulated joints in numpy; implements :class:`~bar.hardware.SimulatedHardware`."""

@@ -62,7 +62,7 @@ class ControlLoop:
         self._sim: SimulatedHardware | None = (
             hardware if isinstance(hardware, SimulatedHardware) else None
         )
-        from bar.policy.base_state import sim_base_state_hook
+        from bar.hardware.mujoco_base_state import sim_base_state_hook  # imports MuJoCo
 
         # A simulated floating base publishes its velocity for policy terms that observe it.
         self._base_state = sim_base_state_hook(stack.bus, stack.hardware)

@@ -22,11 +22,19 @@ is :data:`EXIT_NOT_AS_ASKED`.
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from bar.hardware.base import (
+    FaultEventLike,
+    Hardware,
+    HasBusCounters,
+    HasExitReport,
+    HasFirmwareSimulation,
+    HasMotorFaults,
+)
 from bar.runtime.pacer import RealtimeReport
 from bar.runtime.script import ScriptEvent, ScriptRunner
 from bar.runtime.stack import Stack
@@ -44,8 +52,9 @@ class RunRecorder:
         self.say = say
         self.safety_events: list[dict[str, Any]] = []
         self._faults_seen = stack.safety.fault_count
-        faults = getattr(stack.hardware, "faults", None)
-        self._history: list[Any] | None = getattr(faults, "history", None)
+        hw = stack.hardware
+        self._history: Sequence[FaultEventLike] | None = (
+            hw.faults.history if isinstance(hw, HasMotorFaults) else None)
         self._printed = 0 if self._history is None else len(self._history)
 
     def __call__(self, t: float) -> None:
@@ -67,7 +76,7 @@ class RunRecorder:
 
 
 def host_tuning(realtime: RealtimeReport | None, result: WallRunResult | None,
-                hardware: Any) -> dict[str, str]:
+                hardware: Hardware) -> dict[str, str]:
     """What real-time tuning took effect, in words."""
     if realtime is None:
         out = {"scheduling": "not asked (--no-realtime)", "affinity": "not asked",
@@ -80,9 +89,8 @@ def host_tuning(realtime: RealtimeReport | None, result: WallRunResult | None,
         gc_line += (f"; {result.stats.gc_collections} young-generation collections in idle "
                     "time")
     out["gc"] = gc_line
-    sim = getattr(hardware, "sim", None)
-    if sim is not None:
-        out["simulated_firmware"] = str(getattr(sim, "placement", "")) or "not started"
+    if isinstance(hardware, HasFirmwareSimulation) and hardware.sim is not None:
+        out["simulated_firmware"] = hardware.sim.placement or "not started"
     return out
 
 
@@ -118,24 +126,21 @@ def build_summary(
                     "jitter_us": {"p50": 0.0, "p99": 0.0, "max": 0.0},
                     "tick_work_us": {"p50": 0.0, "p99": 0.0, "max": 0.0}}
     fault_events = recorder.motor_fault_events()
-    bus_counters = getattr(hw, "bus_counters", None)
     summary |= {
         "safety_events": recorder.safety_events,
         "motor_faults": sum(1 for e in fault_events if e["message"]),
         "motor_fault_events": fault_events,
-        "buses": bus_counters() if callable(bus_counters) else {},
+        "buses": hw.bus_counters() if isinstance(hw, HasBusCounters) else {},
         "script": ([{"t": round(r.t, 6), "action": str(r.event), "result": r.message}
                     for r in runner.results] if runner is not None else []),
         "refused": [{"t": round(when, 6), "intent": intent, "reason": reason}
                     for when, intent, reason in mm.refusals],
         "script_complete": runner.done if runner is not None else True,
         "host_tuning": host_tuning(realtime, result, hw),
-        "exit_report": str(getattr(hw, "exit_report", "")),
+        "exit_report": hw.exit_report if isinstance(hw, HasExitReport) else "",
     }
-    sim = getattr(hw, "sim", None)
-    pids = getattr(sim, "pids", None)
-    if isinstance(pids, dict):
-        summary["firmware_pids"] = pids
+    if isinstance(hw, HasFirmwareSimulation) and hw.sim is not None and hw.sim.pids:
+        summary["firmware_pids"] = hw.sim.pids
     return summary
 
 
@@ -173,8 +178,8 @@ def shift_script(events: list[ScriptEvent], t0: float) -> list[ScriptEvent]:
 
 def start_lines(stack: Stack) -> list[str]:
     """Lines printed once the motors are up (where the simulated firmware runs)."""
-    sim = getattr(stack.hardware, "sim", None)
-    placement = str(getattr(sim, "placement", "")) if sim is not None else ""
+    hw = stack.hardware
+    placement = hw.sim.placement if isinstance(hw, HasFirmwareSimulation) and hw.sim else ""
     return [f"firmware: {placement}"] if placement else []
 
 

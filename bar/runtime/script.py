@@ -25,9 +25,10 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, field
-from typing import Any
 
 from bar.errors import BarError
+from bar.hardware.base import Hardware, WatchesFloatingBase
+from bar.hardware.mujoco_spec import MujocoHardwareSpec
 from bar.modes.spec import Intent
 from bar.msgs import Header, Joy
 from bar.policy.command import twist
@@ -187,19 +188,17 @@ class ScriptRunner:
             self._cmd_vel.publish(twist(*event.velocity, stamp=t))
             return "cmd_vel " + " ".join(f"{v:g}" for v in event.velocity) + " requested"
         if event.action == "expect_fall":
-            expect = getattr(stack.hardware, "expect_fall", None)
-            if expect is None:
+            if not isinstance(stack.hardware, WatchesFloatingBase):
                 return "refused: expect_fall needs simulated hardware with a floating base"
-            return str(expect(t))
+            return stack.hardware.expect_fall(t)
         stack.safety.clear_injected(event.arg or None)
         return f"cleared {event.arg or 'all injected faults'}"
 
 
-def _hardware_release(hardware: Any, t: float, by: str) -> str:
-    release = getattr(hardware, "release_support", None)
-    if release is None:
+def _hardware_release(hardware: Hardware, t: float, by: str) -> str:
+    if not isinstance(hardware, WatchesFloatingBase):
         return "refused: release needs simulated hardware with a support (hardware.support)"
-    return str(release(t, by))
+    return hardware.release_support(t, by)
 
 
 def release_states(stack: Stack) -> frozenset[str]:
@@ -207,8 +206,9 @@ def release_states(stack: Stack) -> frozenset[str]:
 
     Raises :class:`ScriptError` naming a state the statechart does not have.
     """
-    support = getattr(stack.loaded.config.hardware, "support", None)
-    named = list(getattr(support, "release_on_states", None) or [])
+    spec = stack.loaded.config.hardware
+    named = (list(spec.support.release_on_states)
+             if isinstance(spec, MujocoHardwareSpec) and spec.support is not None else [])
     chart = stack.chart
     unknown = [s for s in named if s not in chart.states]
     if unknown:

@@ -21,7 +21,7 @@ from bar.control import (
 from bar.controllers import default_registry
 from bar.errors import BarError
 from bar.hardware import Hardware, SimulatedHardware
-from bar.hardware.mujoco_base import BaseWatch
+from bar.hardware.base import WatchesFloatingBase
 from bar.modes.checks import soft_states
 from bar.modes.machine import soft_candidates
 from bar.modes.mode_manager import ModeManager
@@ -100,8 +100,8 @@ def build_stack(
         velocity_ranges=velocity_ranges(loaded),
     )
     safety = SafetyMonitor(loaded.config.safety, loaded.robot.joint_limits(), bus)
-    if isinstance(base := getattr(hardware, "base", None), BaseWatch):  # simulated, floating
-        safety.watch_base(base)
+    if isinstance(hardware, WatchesFloatingBase) and hardware.base is not None:
+        safety.watch_base(hardware.base)
     # validate guarantees both candidates are soft; the kind is checked again so that going
     # soft never lands on a stiff controller whatever the chart says.
     soft_controllers = tuple(

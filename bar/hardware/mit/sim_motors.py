@@ -423,6 +423,11 @@ class SimulatedMotors:
         self.running = False
         self.placement = "threads in the driver's process (python-can virtual bus)"
 
+    @property
+    def pids(self) -> dict[str, int]:
+        """None of its own: the firmware runs in threads of the driver's process."""
+        return {}
+
     def motor(self, joint: str) -> SimulatedMotor:
         """The simulated motor of ``joint``."""
         try:

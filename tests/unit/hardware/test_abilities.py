@@ -21,13 +21,26 @@ from bar.hardware import (
     MockHardwareSpec,
     MujocoHardware,
 )
-from bar.hardware.base import HasCounters, HasDiagnostics, HasExitReport, SimulatedHardware
+from bar.hardware.base import (
+    ExposesMujoco,
+    HasBusCounters,
+    HasCounters,
+    HasDiagnostics,
+    HasExitReport,
+    HasFirmwareSimulation,
+    HasMotorFaults,
+    SimulatedHardware,
+    WatchesFloatingBase,
+)
 from bar.runtime.stack import make_hardware
 from bar.validation import validate_path
 
 ROOT = Path(__file__).resolve().parents[3]
 ABILITIES = {"simulated": SimulatedHardware, "diagnostics": HasDiagnostics,
-             "counters": HasCounters, "exit_report": HasExitReport}
+             "counters": HasCounters, "exit_report": HasExitReport,
+             "bus_counters": HasBusCounters, "motor_faults": HasMotorFaults,
+             "firmware_simulation": HasFirmwareSimulation, "base_watch": WatchesFloatingBase,
+             "mujoco": ExposesMujoco}
 
 
 @functools.cache
@@ -58,8 +71,9 @@ def hardware(request: pytest.FixtureRequest) -> Iterator[tuple[str, Hardware]]:
 
 EXPECTED = {
     "mock": {"simulated"},
-    "mujoco": {"simulated"},
-    "mit_can": {"diagnostics", "counters", "exit_report"},
+    "mujoco": {"simulated", "base_watch", "mujoco"},
+    "mit_can": {"diagnostics", "counters", "exit_report", "bus_counters", "motor_faults",
+                "firmware_simulation"},
 }
 CLASSES = {"mock": MockHardware, "mujoco": MujocoHardware, "mit_can": MitCanHardware}
 
@@ -82,6 +96,19 @@ def test_what_an_ability_promises_is_there(hardware: tuple[str, Hardware]) -> No
         assert counts and all(isinstance(v, int) for v in counts.values())
     if isinstance(hw, HasExitReport):
         assert isinstance(hw.exit_report, str)
+    if isinstance(hw, HasBusCounters):
+        buses = hw.bus_counters()
+        assert buses and all(isinstance(c, dict) for c in buses.values())
+    if isinstance(hw, HasMotorFaults):
+        assert list(hw.faults.history) == []  # nothing has run, nothing has faulted
+    if isinstance(hw, HasFirmwareSimulation):
+        assert hw.sim is not None  # bar_lite_can.yaml's buses are simulated
+        assert isinstance(hw.sim.pids, dict)
+    if isinstance(hw, WatchesFloatingBase):
+        assert hw.diverged == ""
+        # bar_lite stands on a fixed base: nothing to release, nothing to fall
+        assert hw.base is None and hw.base_summary() is None
+        assert "fixed" in hw.release_support(0.0, "test")
     if isinstance(hw, SimulatedHardware):
         hw.step(0.002)  # advances without a start: a simulated backend is always ready
 
@@ -98,3 +125,11 @@ def test_a_plugin_with_one_ability_is_seen_as_having_just_that() -> None:
     assert isinstance(plugin, HasDiagnostics)
     assert not any(isinstance(plugin, p) for p in (HasCounters, HasExitReport,
                                                    SimulatedHardware))
+
+
+def test_a_mock_initial_pose_of_the_wrong_length_is_a_located_problem() -> None:
+    robot = loaded("bar_lite.yaml").robot
+    spec = MockHardwareSpec(initial_position=[0.0, 0.1])
+    problems = spec.problems(robot.joint_limits(), ROOT, 500.0)
+    assert problems == [("initial_position", f"2 values for {len(robot.joints)} joints")]
+    assert MockHardwareSpec().problems(robot.joint_limits(), ROOT, 500.0) == []
