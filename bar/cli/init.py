@@ -11,7 +11,12 @@ import argparse
 import logging
 from pathlib import Path
 
-from bar.config.from_mjcf import inspect_model, write_robot_files
+from bar.config.from_mjcf import (
+    inspect_model,
+    parse_motor_choices,
+    velocity_sources,
+    write_robot_files,
+)
 from bar.errors import BarError, HardwareError
 from bar.validation import validate_path
 
@@ -28,6 +33,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--keyframe", metavar="NAME",
                    help="the standing pose and initial state (default: the keyframe named "
                         "home, stand or standing, else the first)")
+    p.add_argument("--motor", action="append", default=[], metavar="[JOINTS=]PRESET",
+                   help="the joints' motor, for their velocity limits: a preset (DM8009, "
+                        "G1_7520_22, ...) or a family matched by effort (damiao, unitree_g1, "
+                        "...); JOINTS= (a name or glob, e.g. 'left_knee*=DM8009') for some "
+                        "joints only; repeatable, the last that names a joint wins. Default: "
+                        "the URDF's limit, else the preset the joint's effort matches "
+                        "(docs/hardware.md)")
     p.add_argument("--force", action="store_true", help="overwrite existing files")
     p.add_argument("--policy", metavar="FILE.onnx",
                    help="a policy to run: locomotion runs it in-process, remote from "
@@ -68,7 +80,8 @@ def run(args: argparse.Namespace) -> int:
     """Write the files, then validate them as bar validate would."""
     model = Path(args.from_mjcf)
     try:
-        info = inspect_model(model, keyframe=args.keyframe)
+        info = inspect_model(model, keyframe=args.keyframe,
+                             motors=parse_motor_choices(args.motor))
         robot, chart = write_robot_files(
             model, Path(args.output), args.name, args.base, args.force, info=info
         )
@@ -94,6 +107,8 @@ def run(args: argparse.Namespace) -> int:
     actuated = sum(j.gains_from == "actuator" for j in info.joints)
     print(f"gains: {actuated} joint(s) from the model's position actuators, "
           f"{len(info.joints) - actuated} from their inertia")
+    print(f"velocity limits: {velocity_sources(info.joints)} (each joint's comment in "
+          f"{robot.name} says which)")
     if info.imu:
         print(f"IMU: {info.imu}")
     if info.euler:

@@ -1,9 +1,13 @@
 """``bar init --from-mjcf``: a starting robot file for any MJCF model.
 
 Joints: the model's hinge and slide joints in tree order. Limits: the joint ranges (±π rad
-or ±1 m where a joint is unlimited), efforts from the actuators' force ranges (or the
-joints' ``actuatorfrcrange``, else ``default_effort``), velocities from a URDF's
-``<limit velocity>`` (MuJoCo's URDF reader drops them), else ``default_velocity``.
+or ±1 m where a joint is unlimited), efforts from the actuators' force ranges times their
+gear (or the joints' ``actuatorfrcrange``, else ``default_effort``). Velocities, per joint:
+a motor named for it (``--motor [JOINTS=]PRESET``, a preset or a family of
+:mod:`bar.hardware.motor_presets`), else a URDF's ``<limit velocity>`` (MuJoCo's URDF reader
+drops them), else the preset matched by the joint's effort (the smallest whose peak torque
+covers it, :func:`~bar.hardware.motor_presets.match_preset`), else ``default_velocity``;
+the generated file says which for each joint.
 
 Gains come from the model's position actuators where it has them (K_p = kp·gear²,
 K_d = kv·gear² at the joint). Elsewhere they are chosen from each joint's own inertia so
@@ -24,15 +28,18 @@ bar's, copied next to the robot file so it can be edited.
 
 from __future__ import annotations
 
+import fnmatch
 import math
 import os
 import shutil
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree import ElementTree
 
 import mujoco
 
+from bar.hardware.motor_presets import MotorPreset, known_names, match_preset, presets_named
 from bar.hardware.mujoco_imu import find_imu
 from bar.hardware.mujoco_model import ACTUATED_JOINTS, compile_spec, load_spec, root_body
 
@@ -61,7 +68,10 @@ class JointInfo:
     gains_from: str = "inertia"
     """``actuator`` (the model's position actuator's kp, kv) or ``inertia``."""
     velocity_from: str = "default"
-    """``urdf`` (the URDF's ``<limit velocity>``) or ``default``."""
+    """``motor`` (named by ``--motor``), ``urdf`` (the URDF's ``<limit velocity>``),
+    ``preset`` (matched by the effort) or ``default``."""
+    velocity_note: str = ""
+    """Where the velocity limit came from, for the robot file's comment."""
 
 
 @dataclass
@@ -109,16 +119,17 @@ def _has_floor(model: mujoco.MjModel) -> bool:
     return any(int(model.body_rootid[int(b)]) not in moving for b in model.geom_bodyid)
 
 
-def _efforts(model: mujoco.MjModel, default: float) -> dict[int, float]:
+def _efforts(model: mujoco.MjModel) -> dict[int, float]:
+    """The joints' effort limits the model states (N m or N at the joint), by joint id."""
     out: dict[int, float] = {}
     for a in range(model.nu):
         if int(model.actuator_trntype[a]) != int(mujoco.mjtTrn.mjTRN_JOINT):
             continue
         j = int(model.actuator_trnid[a, 0])
         gear = abs(float(model.actuator_gear[a, 0])) or 1.0
-        if model.actuator_forcelimited[a]:
+        if model.actuator_forcelimited[a]:  # the actuator's force; the joint gets gear times it
             lo, hi = model.actuator_forcerange[a]
-            effort = max(abs(lo), abs(hi))
+            effort = max(abs(lo), abs(hi)) * gear
         elif (model.actuator_ctrllimited[a] and model.actuator_biastype[a] == 0
               and model.actuator_gaintype[a] == 0):
             lo, hi = model.actuator_ctrlrange[a]
@@ -132,7 +143,7 @@ def _efforts(model: mujoco.MjModel, default: float) -> dict[int, float]:
             lo, hi = model.jnt_actfrcrange[j]
             if max(abs(lo), abs(hi)) > 0:
                 out[j] = float(max(abs(lo), abs(hi)))
-    return {j: out.get(j, default) for j in range(model.njnt)}
+    return out
 
 
 def _actuator_gains(model: mujoco.MjModel) -> dict[int, tuple[float, float]]:
@@ -177,20 +188,108 @@ def urdf_velocity_limits(path: Path) -> dict[str, float]:
     return out
 
 
+@dataclass(frozen=True)
+class MotorChoice:
+    """One ``--motor``: a preset or a family for the joints matching ``pattern`` (all: None)."""
+
+    name: str
+    pattern: str | None = None
+    presets: tuple[MotorPreset, ...] = ()
+
+    def __str__(self) -> str:
+        return self.name if self.pattern is None else f"{self.pattern}={self.name}"
+
+
+def parse_motor_choices(values: Iterable[str]) -> list[MotorChoice]:
+    """``--motor PRESET`` or ``--motor JOINTS=PRESET`` (a glob over joint names); a family
+    name (``damiao``, ``unitree_g1``) instead of a preset matches within the family."""
+    out: list[MotorChoice] = []
+    for raw in values:
+        pattern, sep, name = raw.rpartition("=")
+        name = name.strip()
+        presets = presets_named(name)
+        if presets is None:
+            from bar.suggest import closest
+
+            hint = closest(name, known_names())
+            raise ValueError(f"--motor {raw}: unknown motor preset {name!r}"
+                             + (f"; did you mean {hint!r}?" if hint else "")
+                             + " (docs/hardware.md lists them)")
+        if sep and not pattern.strip():
+            raise ValueError(f"--motor {raw}: nothing before '='; use JOINTS=PRESET, where "
+                             "JOINTS is a joint name or a pattern such as 'left_knee*'")
+        out.append(MotorChoice(name, pattern.strip() if sep else None, presets))
+    return out
+
+
+def _chosen(name: str, choices: Sequence[MotorChoice]) -> MotorChoice | None:
+    """The ``--motor`` that applies to joint ``name``: the last one naming it, else the last
+    one for every joint."""
+    for choice in reversed(choices):
+        if choice.pattern is not None and fnmatch.fnmatchcase(name, choice.pattern):
+            return choice
+    return next((c for c in reversed(choices) if c.pattern is None), None)
+
+
+def _velocity_limit(name: str, hinge: bool, effort: float | None, urdf: float | None,
+                    choice: MotorChoice | None, default: float
+                    ) -> tuple[float, float | None, str, str]:
+    """Velocity limit, effort (the preset's when the model has none), source and note."""
+    unmatched = ""
+    if choice is not None and hinge:
+        if len(choice.presets) == 1:
+            preset = choice.presets[0]
+            note = f"velocity: {preset.name} (--motor {choice})"
+            if effort is None:
+                return (preset.max_velocity, preset.peak_torque, "motor",
+                        note + ", effort too")
+            if preset.peak_torque < effort * (1 - 1e-9):
+                note += f"; its {preset.peak_torque:g} N m is below the effort {effort:g}"
+            return preset.max_velocity, effort, "motor", note
+        found = match_preset(effort, choice.presets) if effort is not None else None
+        if found is not None:
+            return (found.max_velocity, effort, "motor",
+                    f"velocity: {found.name} (--motor {choice}: smallest covering "
+                    f"{effort:g} N m)")
+        unmatched = (f"--motor {choice}: " + ("the model states no effort to match"
+                     if effort is None else f"none covers {effort:g} N m") + "; ")
+    if urdf is not None:
+        return urdf, effort, "urdf", f"{unmatched}velocity: the URDF's"
+    if hinge and not unmatched and effort is not None:
+        found = match_preset(effort)
+        if found is not None:
+            return (found.max_velocity, effort, "preset",
+                    f"velocity: preset {found.name}, the smallest covering {effort:g} N m")
+    if unmatched:
+        why = unmatched
+    elif not hinge:
+        why = "a slide joint, no preset; "
+    elif effort is None:
+        why = "no effort in the model to match a preset; "
+    else:
+        why = f"no preset covers {effort:g} N m; "
+    return default, effort, "default", f"{why}velocity: bar's default"
+
+
 def inspect_model(
     path: Path,
     default_effort: float = 100.0,
     default_velocity: float = 20.0,
     stance_hz: float = 10.0,
     keyframe: str | None = None,
+    motors: Sequence[MotorChoice] = (),
 ) -> ModelInfo:
-    """The joints of ``path``, its base, timestep, standing keyframe and floor."""
+    """The joints of ``path``, its base, timestep, standing keyframe and floor.
+
+    ``motors``: the ``--motor`` choices (:func:`parse_motor_choices`); a pattern that names
+    no joint is refused.
+    """
     spec = load_spec(path)
     model = compile_spec(spec, path)
     key = choose_keyframe(model, keyframe, path)
     pose = model.key(key).qpos if key is not None else model.qpos0
     clamped: list[str] = []
-    efforts = _efforts(model, default_effort)
+    efforts = _efforts(model)
     servo_gains = _actuator_gains(model)
     urdf_velocities = urdf_velocity_limits(path)
     free = int(mujoco.mjtJoint.mjJNT_FREE)
@@ -211,7 +310,11 @@ def inspect_model(
         inertia = float(model.dof_M0[dof] + model.dof_armature[dof])
         inertia = max(inertia, 1e-6)
         omega = min(2 * math.pi * stance_hz, omega_cap)
-        effort = efforts[j]
+        name = model.joint(j).name or f"joint_{j}"
+        velocity, known_effort, velocity_from, velocity_note = _velocity_limit(
+            name, hinge, efforts.get(j), urdf_velocities.get(name), _chosen(name, motors),
+            default_velocity if hinge else default_velocity / 10)
+        effort = known_effort if known_effort is not None else default_effort
         if j in servo_gains:  # the model's own servo, as its authors tuned it
             kp, kd = servo_gains[j]
             if kd <= 0:  # a servo with no kv relies on the joint's damping: damp it critically
@@ -222,13 +325,17 @@ def inspect_model(
         start = float(pose[int(model.jnt_qposadr[j])])
         margin = 0.02 * (upper - lower)
         ref = min(max(start, lower + margin), upper - margin)
-        name = model.joint(j).name or f"joint_{j}"
-        velocity = urdf_velocities.get(name, default_velocity if hinge else default_velocity / 10)
         if not lower <= start <= upper:
             clamped.append(f"{name} {start:.4g} outside [{lower:.4g}, {upper:.4g}] → {ref:.4g}")
         joints.append(JointInfo(name, lower, upper, effort, velocity, ref, kp, kd,
                                 "actuator" if j in servo_gains else "inertia",
-                                "urdf" if name in urdf_velocities else "default"))
+                                velocity_from, velocity_note))
+    for choice in motors:
+        if choice.pattern is not None and not any(
+                fnmatch.fnmatchcase(j.name, choice.pattern) for j in joints):
+            raise ValueError(f"--motor {choice}: no joint of {path.name} is named like "
+                             f"{choice.pattern!r}; its joints: "
+                             f"{', '.join(j.name for j in joints)}")
     keys = [model.key(k).name for k in range(model.nkey)]
     euler = int(model.opt.integrator) == int(mujoco.mjtIntegrator.mjINT_EULER)
     base = root_body(spec, None)
@@ -285,7 +392,9 @@ def robot_yaml(
         "# Review limits and gains before a real robot moves. Gains come from the model's",
         f"# position actuators ({sum(j.gains_from == 'actuator' for j in joints)} joints) or "
         f"each joint's inertia ({sum(j.gains_from == 'inertia' for j in joints)});",
-        "# velocity limits from the URDF, else 20 rad/s; see docs/sim.md and docs/hardware.md.",
+        "# Velocity limits: each joint's comment says where from (--motor, the URDF, the motor",
+        f"# preset its effort matches, else {_round(default_velocity):g} rad/s); docs/hardware.md, "
+        "docs/sim.md.",
         "robot:",
         f"  name: {name}",
         "  # The MIT-mode command range of bar's motor presets (kp 0-500), or the model's",
@@ -299,7 +408,8 @@ def robot_yaml(
         lines.append(
             f"    - {{name: {j.name}, position_limits: [{_round(j.lower, 6):g}, "
             f"{_round(j.upper, 6):g}], velocity_limit: {_round(j.velocity):g}, "
-            f"effort_limit: {_round(j.effort):g}}}"
+            f"effort_limit: {_round(j.effort):g}}}" + (f"  # {j.velocity_note}"
+                                                       if j.velocity_note else "")
         )
     lines += [
         "",
@@ -391,5 +501,24 @@ def write_robot_files(
     return out, chart
 
 
-__all__ = ["STANDING_KEYFRAMES", "JointInfo", "ModelInfo", "choose_keyframe", "inspect_model",
-           "robot_yaml", "update_rate_for", "write_robot_files"]
+def velocity_sources(joints: Sequence[JointInfo]) -> str:
+    """How many joints' velocity limits came from where, for bar init's report."""
+    labels = {"motor": "--motor", "urdf": "the URDF", "preset": "a motor preset matched by "
+              "effort", "default": "bar's default"}
+    counts = {k: sum(j.velocity_from == k for j in joints) for k in labels}
+    return ", ".join(f"{n} from {labels[k]}" for k, n in counts.items() if n)
+
+
+__all__ = [
+    "STANDING_KEYFRAMES",
+    "JointInfo",
+    "ModelInfo",
+    "MotorChoice",
+    "choose_keyframe",
+    "inspect_model",
+    "parse_motor_choices",
+    "robot_yaml",
+    "update_rate_for",
+    "velocity_sources",
+    "write_robot_files",
+]
