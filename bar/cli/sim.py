@@ -23,6 +23,7 @@ from bar.cli.console import Console, console_for, log_to
 from bar.cli.outputs import check_output
 from bar.cli.stops import STOPS, exit_code, signal_name
 from bar.cli.validate import DEFAULT_CONFIG
+from bar.cli.viewer_keys import ViewerKeys
 from bar.errors import BarError
 from bar.hardware import MujocoHardware, SimulatedHardware
 from bar.hardware.mujoco_base import format_base, release_markers
@@ -64,7 +65,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
                         "(process), inside bar sim (inprocess), or none; auto = process when "
                         "the script starts remote, else none")
     p.add_argument("--realtime", action="store_true", help="pace the run to the wall clock")
-    p.add_argument("--viewer", action="store_true", help="show MuJoCo's viewer")
+    p.add_argument("--viewer", action="store_true",
+                   help="show MuJoCo's viewer; its key 9 releases the support")
     p.add_argument("--record", metavar="FILE.mcap", help="record topics to MCAP")
     p.add_argument("--record-ros2", metavar="FILE.mcap",
                    help="record in ROS 2 types (JointState, Imu, /tf …; needs bar[ros2])")
@@ -100,7 +102,7 @@ def _progress(enabled: bool, err: Console) -> Any:
     return show if enabled else None
 
 
-def _open_viewer(hardware: Any) -> Any:
+def _open_viewer(hardware: Any, keys: ViewerKeys | None = None) -> Any:
     if not isinstance(hardware, MujocoHardware):
         raise ViewerUnavailable("--viewer needs MuJoCo hardware (hardware.type: mujoco)")
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
@@ -111,7 +113,7 @@ def _open_viewer(hardware: Any) -> Any:
     try:
         import mujoco.viewer
 
-        viewer = mujoco.viewer.launch_passive(hardware.model, hardware.data)
+        viewer = mujoco.viewer.launch_passive(hardware.model, hardware.data, key_callback=keys)
     except Exception as exc:
         raise ViewerUnavailable(f"MuJoCo's viewer could not open a window: {exc}") from None
     hardware.viewer = viewer
@@ -206,7 +208,9 @@ def run(args: argparse.Namespace) -> int:
                        f"hardware.type {report.loaded.config.hardware.type!r} (use bar run)")
     loop = ControlLoop(stack)
     if args.viewer:
-        viewer = _open_viewer(stack.hardware)
+        keys = ViewerKeys(stack.hardware)  # 9 releases the support (bar/cli/viewer_keys.py)
+        viewer = _open_viewer(stack.hardware, keys)
+        loop.after_write.append(keys.after_write)
         loop.after_write.append(lambda t: viewer.sync() if viewer.is_running() else None)
     out, err = console_for(sys.stdout), console_for(sys.stderr)
     try:
