@@ -1,7 +1,9 @@
 """Real robots from the first command: `bar init` → `bar sim` reaches standby and holds it.
 
 One parametrized test over the models (the heaviest first), each on the shortest session
-that proves the bring-up: soft, damping, standby (3 s), quit. `bar init` validates the files
+that proves the bring-up: soft, damping, standby (3 s), quit — with the velocity limits
+``bar init`` took from motor presets, which the safety monitor checks every tick (no safety
+event: no joint went faster than its motor). `bar init` validates the files
 it writes exactly as `bar validate` does and fails when they have a problem, so its exit
 status 0 is the validation.
 """
@@ -17,9 +19,8 @@ from robot_models import ROOT, init, sim
 SHORT = "0.3:damp,0.6:load,3.7:quit"
 """Soft, damping, standby (3 s), quit: the bring-up, cheaply."""
 
-# Apptronik Apollo passes too, but costs as much as the rest together (its meshes): it is
-# left out of the suite; docs/sim.md lists what was tried.
 MODELS = [
+    "menagerie:apptronik_apollo/scene.xml",
     "menagerie:unitree_g1/scene.xml",
     "menagerie:unitree_g1/scene.xml --base fixed",
     "mjlab:unitree_g1/xmls/g1.xml",
@@ -44,9 +45,22 @@ def _robot_file(model: str, menagerie: Path, mjlab_robots: Path, tmp_path: Path)
     path = (menagerie if source == "menagerie" else mjlab_robots) / rel
     robot = tmp_path / "robot.yaml"
     made = init(path, robot, *extra)
+    text = robot.read_text()
     floating = "fixed" not in extra
-    assert ("support: {type: weld" in robot.read_text()) == floating
+    assert ("support: {type: weld" in text) == floating
     assert ("has no floor" in made.stdout) == (source == "mjlab")
+    # Velocity limits: Menagerie's actuators state efforts, so each joint gets the motor
+    # preset they match (Apollo's largest, up to 494 N m, exceed every preset); mjlab's files
+    # have no actuators, hence no effort to match, and keep bar's default.
+    joints = [ln for ln in text.splitlines() if ln.strip().startswith("- {name:")]
+    from_preset = [ln for ln in joints if "# velocity: preset " in ln]
+    if source == "mjlab":
+        assert not from_preset and all("velocity: bar's default" in ln for ln in joints)
+    elif "apollo" in rel:
+        assert from_preset and all("velocity: preset" in ln or "no preset covers" in ln
+                                   for ln in joints)
+    else:
+        assert from_preset == joints, [ln for ln in joints if ln not in from_preset]
     return robot
 
 
