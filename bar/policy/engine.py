@@ -19,7 +19,8 @@ mapped: ``step`` returns None and the caller keeps a safe command.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -125,6 +126,10 @@ class PolicyEngine:
         """The last mapped position targets, target order."""
         self.steps = 0
         self.non_finite = 0
+        self.step: Callable[[float], F64 | None] = self._compile()
+        """``step(time)``: pack, infer, map; the target-order position targets (the same
+        array, :attr:`target_position`, every step), or None if the action is non-finite
+        (then nothing is mapped and ``last_action`` keeps the last finite action)."""
 
     @property
     def observation_dim(self) -> int:
@@ -149,32 +154,70 @@ class PolicyEngine:
         permutation checked at construction; with the default mode numpy buffers ``out``
         (~3 µs a call instead of ~0.8), and ``np.take`` adds a Python wrapper.
         """
-        if self._identity:
-            np.copyto(self.frame.position, position)
-            np.copyto(self.frame.velocity, velocity)
-        else:
-            position.take(self.target_to_policy, out=self.frame.position, mode="clip")
-            velocity.take(self.target_to_policy, out=self.frame.velocity, mode="clip")
-
-    def step(self, time: float) -> F64 | None:
-        """Pack, infer, map; the target-order position targets, or None if non-finite."""
         frame = self.frame
-        frame.time = time
-        self.packer.pack(frame)
-        raw = self.model.run()
-        if not math.isfinite(_sum(raw)):
-            self.non_finite += 1
-            return None
-        action = self.action
-        np.copyto(action, raw)
-        target = self.target_position
         if self._identity:
-            np.multiply(action, self.target_scale, out=target)
+            np.copyto(frame.position, position)
+            np.copyto(frame.velocity, velocity)
         else:
-            action.take(self.policy_to_target, out=target, mode="clip")
-            np.multiply(target, self.target_scale, out=target)
-        np.add(target, self.target_offset, out=target)
-        if self.target_clip is not None:
-            np.clip(target, self.target_clip[0], self.target_clip[1], out=target)
-        self.steps += 1
-        return self.target_position
+            position.take(self.target_to_policy, None, frame.position, "clip")
+            velocity.take(self.target_to_policy, None, frame.velocity, "clip")
+
+    def _compile(self) -> Callable[[float], F64 | None]:
+        """:meth:`step` as one closure over preallocated arrays and bound callables.
+
+        Every array it touches is allocated here, once; each step runs the packer's bound
+        pass, one IOBinding run, one finite check and three or four ufuncs with ``out``,
+        looking up no attribute (tested: a step allocates no array).
+        """
+        frame = self.frame
+        packer = self.packer
+        model = self.model
+        pack: Callable[[], object]
+        pack = packer.pack_bound if packer.pack_bound is not None \
+            else partial(packer.pack, frame)
+        infer: Callable[[], Any] = model.run
+        raw: NDArray[np.float32] | None = None
+        if model.run_bound is not None and model.bound_action is not None:
+            infer, raw = model.run_bound, model.bound_action
+        # else no IOBinding (a float64 model): ``run`` returns the session's output array
+        action = self.action
+        target = self.target_position
+        scale, offset = self.target_scale, self.target_offset
+        low, high = self.target_clip if self.target_clip is not None else (None, None)
+        perm = None if self._identity else self.policy_to_target
+        isfinite, total = math.isfinite, _sum
+        # The finite check of the bound action: a dot with ones into a 0-d array sums it
+        # (NaN and ±inf carry through) allocating nothing; np.add.reduce allocates its
+        # reduction machinery (~0.9 kB) and costs ~2 µs more.
+        dot = np.dot
+        ones = np.ones(len(action), dtype=np.float32)
+        sum_out = np.zeros((), dtype=np.float32)
+        copyto, multiply, add = np.copyto, np.multiply, np.add
+        maximum, minimum = np.maximum, np.minimum
+
+        def step(time: float) -> F64 | None:
+            frame.time = time
+            pack()
+            out: NDArray[np.float32]
+            if raw is None:
+                out = infer()
+            else:
+                infer()
+                out = raw
+            if not isfinite(total(out) if raw is None else dot(raw, ones, sum_out)):
+                self.non_finite += 1
+                return None
+            copyto(action, out)
+            if perm is None:
+                multiply(action, scale, target)
+            else:
+                action.take(perm, None, target, "clip")
+                multiply(target, scale, target)
+            add(target, offset, target)
+            if low is not None and high is not None:
+                maximum(target, low, out=target)
+                minimum(target, high, out=target)
+            self.steps += 1
+            return target
+
+        return step

@@ -11,7 +11,7 @@ block with its values (as IsaacLab's circular buffer does).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -110,6 +110,8 @@ class ObservationPacker:
         self._gather: tuple[NDArray[np.float64], NDArray[np.intp], NDArray[np.float64],
                             NDArray[np.float64] | None] | None = None
         self._computed = self._calls
+        self.pack_bound: Callable[[], None] | None = None
+        """After :meth:`bind_frame`: pack the bound frame into :attr:`output`, no argument."""
 
     def bind_frame(self, frame: Frame, data: NDArray[np.float64]) -> None:
         """Pack ``frame`` (made by :func:`packed_frame`, ``data`` its buffer) in one pass.
@@ -143,26 +145,47 @@ class ObservationPacker:
         self._bound = frame
         self._computed = computed
         self._gather = (data, index, work, offset if offset.any() else None)
+        self.pack_bound = self._compile(frame)
+
+    def _compile(self, frame: Frame) -> Callable[[], None]:
+        """:meth:`pack` for the bound ``frame`` as one closure over locals (no lookups).
+
+        The scale stays in float64, in place, and ``np.copyto`` casts into the float32 ONNX
+        input: a ufunc asked to cast into ``out`` allocates a buffer for it every call.
+        """
+        assert self._gather is not None
+        data, index, work, offset = self._gather
+        take = data.take
+        computed = tuple(self._computed)
+        low, high = self._clip if self._clip is not None else (None, None)
+        scale = self._scale
+        current = self._current
+        shift = None if self._plain else self._shift_history
+        subtract, maximum, minimum = np.subtract, np.maximum, np.minimum
+        multiply, copyto = np.multiply, np.copyto
+
+        def pack() -> None:
+            take(index, None, work, "clip")  # mode: see PolicyEngine.set_state
+            for compute, out in computed:
+                compute(frame, out)
+            if offset is not None:
+                subtract(work, offset, work)
+            if low is not None and high is not None:
+                maximum(work, low, out=work)
+                minimum(work, high, out=work)
+            if scale is not None:
+                multiply(work, scale, work)
+            copyto(current, work)  # plain: the float32 ONNX input itself
+            if shift is not None:
+                shift()
+
+        return pack
 
     def pack(self, frame: Frame) -> NDArray[np.float32]:
         """Compute every term for ``frame``; return :attr:`output` (shape (1, dim))."""
-        gather = self._gather
-        if gather is None or frame is not self._bound:
+        if self.pack_bound is None or frame is not self._bound:
             return self._pack_terms(frame)
-        data, index, work, offset = gather
-        data.take(index, out=work, mode="clip")  # mode: see PolicyEngine.set_state
-        for compute, out in self._computed:
-            compute(frame, out)
-        if offset is not None:
-            np.subtract(work, offset, out=work)
-        if self._clip is not None:
-            np.maximum(work, self._clip[0], out=work)
-            np.minimum(work, self._clip[1], out=work)
-        if self._scale is not None:
-            np.multiply(work, self._scale, out=work)
-        np.copyto(self._current, work)  # plain: the float32 ONNX input itself
-        if not self._plain:
-            self._shift_history()
+        self.pack_bound()
         return self.output
 
     def reset(self) -> None:

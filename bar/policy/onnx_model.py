@@ -14,7 +14,9 @@ is one, else the first — of shape ``[batch, action_dim]``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -113,6 +115,19 @@ def action_output(outputs: list[TensorInfo]) -> TensorInfo:
     return next((o for o in outputs if o.name == ACTION_OUTPUT), outputs[0])
 
 
+def session_options() -> Any:
+    """The ``onnxruntime.SessionOptions`` every policy session is made with (see above)."""
+    import onnxruntime as ort
+
+    options = ort.SessionOptions()
+    options.intra_op_num_threads = 1
+    options.inter_op_num_threads = 1
+    options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+    options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+    options.log_severity_level = 3
+    return options
+
+
 class OnnxPolicyModel:
     """An onnxruntime session on one policy file, with a preallocated input."""
 
@@ -125,15 +140,9 @@ class OnnxPolicyModel:
         unreadable = regular_file_problem(self.path)  # a FIFO would block onnxruntime
         if unreadable:
             raise PolicyError(f"cannot read the policy file {self.path}: {unreadable}")
-        options = ort.SessionOptions()
-        options.intra_op_num_threads = 1
-        options.inter_op_num_threads = 1
-        options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
-        options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
-        options.log_severity_level = 3
         try:
             self.session = ort.InferenceSession(
-                str(self.path), options, providers=["CPUExecutionProvider"]
+                str(self.path), session_options(), providers=["CPUExecutionProvider"]
             )
         except Exception as exc:  # onnxruntime raises its own untyped errors
             raise PolicyError(f"onnxruntime cannot load {self.path}: {exc}") from None
@@ -148,6 +157,10 @@ class OnnxPolicyModel:
         self._output_names = [self.output_name]
         self._feed: dict[str, NDArray[np.float32]] = {}
         self._binding: Any = None
+        self.run_bound: Callable[[], object] | None = None
+        """After :meth:`bind` with IOBinding: one inference into :attr:`bound_action`."""
+        self.bound_action: NDArray[np.float32] | None = None
+        """After :meth:`bind` with IOBinding: the flat action buffer ORT writes into."""
         self._action: NDArray[np.float32] | None = None
         self._action_shape: tuple[int, ...] | None = None
         self.input_dtype = np.float64 if self.inputs and self.inputs[0].dtype == "float64" \
@@ -183,19 +196,24 @@ class OnnxPolicyModel:
         """Use ``observation`` (the packer's output buffer) as the input of every :meth:`run`.
 
         For a float32 model whose action shape :meth:`check` saw, input and output are bound
-        once with ORT's IOBinding to preallocated buffers: :meth:`run` then converts no
-        dict, allocates no output array, and costs about half of ``InferenceSession.run``.
-        Otherwise (float64 input, no check yet) each run feeds the buffer as before.
+        once with ORT's IOBinding to preallocated buffers and never rebound: :meth:`run`
+        (and :attr:`run_bound`) then convert no dict, allocate no output array, and cost
+        about half of ``InferenceSession.run``. Otherwise (float64 input, no check yet) each
+        run feeds the buffer through ``InferenceSession.run``.
         """
         if len(self.inputs[0].shape) == 1:
             observation = observation[0]
         self._feed = {self.input_name: observation}
         self._binding = None
+        self.run_bound = None
+        self.bound_action = None
         shape = self._action_shape
         if (shape is None or observation.dtype != np.float32 or self.input_dtype != np.float32
                 or action_output(self.outputs).dtype != "float32"
                 or not observation.flags.c_contiguous):
             return
+        import onnxruntime as ort
+
         action = np.zeros(shape, dtype=np.float32)
         binding = self.session.io_binding()
         binding.bind_input(self.input_name, "cpu", 0, np.float32, list(observation.shape),
@@ -203,8 +221,11 @@ class OnnxPolicyModel:
         binding.bind_output(self.output_name, "cpu", 0, np.float32, list(shape),
                             action.ctypes.data)
         self._binding = binding
+        self._observation = observation  # kept alive: ORT reads its memory
         self._action = action  # kept alive: ORT writes into its memory
         self._flat_action = action.reshape(-1)
+        self.bound_action = self._flat_action
+        self.run_bound = _bound_run(self.session, binding, ort.RunOptions())
 
     def run(self) -> NDArray[np.float32]:
         """One inference on the bound observation; the flat action.
@@ -212,11 +233,28 @@ class OnnxPolicyModel:
         With IOBinding the array returned is the same buffer every step (overwritten by the
         next run): copy what must be kept.
         """
-        if self._binding is not None:
-            self.session.run_with_iobinding(self._binding)
+        if self.run_bound is not None:
+            self.run_bound()
             return self._flat_action
         out: NDArray[np.float32] = self.session.run(self._output_names, self._feed)[0]
         return out.reshape(-1)
+
+
+def _bound_run(session: Any, binding: Any, options: Any) -> Callable[[], object]:
+    """A call of no argument that runs ``session`` on ``binding``, as cheaply as ORT allows.
+
+    ``InferenceSession.run_with_iobinding`` is a Python wrapper that checks WebGPU graph
+    capture (~3 µs a call) before calling the compiled session; a CPU-only session never
+    captures, so the compiled method is called directly, its arguments fixed once by a
+    ``functools.partial`` (a C-level call). An onnxruntime without those internals gets
+    the public wrapper.
+    """
+    compiled = getattr(session, "_sess", None)
+    native = getattr(binding, "_iobinding", None)
+    method = getattr(compiled, "run_with_iobinding", None)
+    if method is None or native is None:
+        return partial(session.run_with_iobinding, binding, options)
+    return partial(method, native, options)
 
 
 def _dim(d: object) -> int | str | None:

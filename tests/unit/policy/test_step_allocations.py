@@ -1,0 +1,98 @@
+"""A policy step after warm-up allocates no numpy array (tracemalloc, not a timer).
+
+numpy reports every array's data to tracemalloc and every ndarray object (a view too) is a
+Python allocation, so an array made and dropped inside a step shows in the peak. What a
+step may still allocate is a few Python scalars (the float sum of the finite check, the
+step counter): far less than one ndarray object.
+"""
+
+from __future__ import annotations
+
+import sys
+import tracemalloc
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from bar.policy.engine import PolicyEngine
+from bar.policy.onnx_model import OnnxPolicyModel
+
+from .policy_files import JOINTS, N, bar_policy, metadata
+
+EMPTY_ARRAY = sys.getsizeof(np.empty(0))
+"""The bytes of the smallest ndarray object: one more than the step may allocate."""
+
+TERMS: list[dict[str, Any]] = [
+    {"name": "base_angular_velocity", "scale": 0.25, "clip": [-3.0, 3.0]},
+    {"name": "projected_gravity"},
+    {"name": "velocity_command", "params": {"components": ["yaw_rate", "vx"]}},
+    {"name": "joint_position"},
+    {"name": "joint_velocity", "scale": 0.05},
+    {"name": "last_action"},
+    {"name": "phase_clock", "params": {"period_s": 0.8}},
+]
+
+
+def peak_above_start(step: Callable[[int], object], steps: int) -> int:
+    """Peak bytes allocated above the starting level while calling ``step`` ``steps`` times,
+    less what the same loop around a step that does nothing shows (the harness's own)."""
+    return _peak(step, steps) - _peak(lambda k: None, steps)
+
+
+def _peak(step: Callable[[int], object], steps: int) -> int:
+    for k in range(20):  # warm-up: lazy state outside the measurement
+        step(k)
+    tracemalloc.start()
+    try:
+        tracemalloc.reset_peak()
+        base, _ = tracemalloc.get_traced_memory()
+        for k in range(steps):
+            step(k)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    return peak - base
+
+
+def engine_for(tmp_path: Path, target: list[str], **meta: Any) -> PolicyEngine:
+    m = metadata(observations=TERMS, **meta)
+    obs = 3 + 3 + 2 + 3 * N + 2
+    weights = np.random.default_rng(0).normal(0.0, 0.3, (obs, N))
+    path = bar_policy(tmp_path / "p.onnx", m, weights=weights)
+    return PolicyEngine(m, OnnxPolicyModel(path), target)
+
+
+@pytest.mark.parametrize("order", ["same order", "permuted"])
+@pytest.mark.parametrize("clip", [None, [(-0.3, 0.3)] * N], ids=["no clip", "action clip"])
+def test_a_policy_step_allocates_no_array_after_warm_up(
+        tmp_path: Path, order: str, clip: list[tuple[float, float]] | None) -> None:
+    target = list(JOINTS) if order == "same order" else list(reversed(JOINTS))
+    engine = engine_for(tmp_path, target, action_clip=clip)
+    assert engine.model.run_bound is not None  # the IOBinding path is the one measured
+    q = np.linspace(-0.2, 0.3, N)
+    dq = np.linspace(0.5, -0.5, N)
+    engine.frame.angular_velocity[:] = [0.1, -0.2, 0.05]
+
+    def step(k: int) -> object:
+        engine.set_state(q, dq)
+        return engine.step(0.02 * k)
+
+    assert step(0) is not None
+    peak = peak_above_start(step, 200)
+    assert peak < EMPTY_ARRAY, f"a step allocated {peak} bytes at its peak"
+    assert engine.steps == 221 and engine.non_finite == 0
+
+
+def test_the_measurement_sees_one_temporary_array(tmp_path: Path) -> None:
+    """The check above can fail: one array made per step is seen."""
+    engine = engine_for(tmp_path, list(JOINTS))
+    q = np.zeros(N)
+
+    def step(k: int) -> object:
+        engine.set_state(q + 0.0, q)  # one temporary array
+        return engine.step(0.02 * k)
+
+    assert peak_above_start(step, 50) >= EMPTY_ARRAY
