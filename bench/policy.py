@@ -25,12 +25,15 @@ from __future__ import annotations
 import argparse
 import gc
 import itertools
+import os
 import statistics
 import subprocess
 import sys
 import tempfile
 import threading
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -39,7 +42,7 @@ from bar.msgs import Header, JointState, MITCommand
 from bar.policy.build import mlp_policy
 from bar.policy.engine import PolicyEngine
 from bar.policy.metadata import METADATA_KEY, PolicyMetadata
-from bar.policy.onnx_model import OnnxPolicyModel
+from bar.policy.onnx_model import OnnxPolicyModel, session_options
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -70,56 +73,97 @@ def build_model(path: Path, hidden: list[int]) -> PolicyMetadata:
     return meta
 
 
-def time_loop(fn, iterations: int) -> float:  # type: ignore[no-untyped-def]
+@dataclass
+class StepRow:
+    """One MLP size: per-block means (µs) of each side, and the per-block ratios."""
+
+    hidden: str
+    ours: list[float]
+    bare: list[float]
+    floor: list[float]
+    ratios: list[float]
+    threads: tuple[int, int]
+
+
+def _block(fn: Callable[[], object], iterations: int) -> float:
+    """Mean µs of one call of ``fn`` over ``iterations`` calls in a row."""
     start = time.perf_counter_ns()
     for _ in range(iterations):
         fn()
     return (time.perf_counter_ns() - start) / iterations / 1000.0
 
 
-def _bench_one(path: Path, meta: PolicyMetadata, repeats: int,
-               iterations: int) -> tuple[float, float]:
+def _bench_one(name: str, path: Path, meta: PolicyMetadata, repeats: int,
+               iterations: int) -> StepRow:
+    import onnxruntime as ort
+
     target = list(reversed(meta.joint_names))  # a real permutation to map
     engine = PolicyEngine(meta, OnnxPolicyModel(path), target)
     q = np.random.default_rng(1).normal(0, 0.1, N)
     engine.frame.angular_velocity[:] = [0.1, -0.2, 0.05]
+    set_state, step = engine.set_state, engine.step
     t = [0.0]
 
-    def step() -> None:
-        engine.set_state(q, q)
+    def ours() -> None:
+        set_state(q, q)
         t[0] += 0.02
-        engine.step(t[0])
+        step(t[0])
 
-    bare = OnnxPolicyModel(path).session
-    x = np.zeros((1, OBS), dtype=np.float32)
+    # The baseline: a session of its own with the very options bar's sessions get, fed the
+    # observation bar packs (copied once), through the public InferenceSession.run.
+    bare = ort.InferenceSession(str(path), session_options(), providers=["CPUExecutionProvider"])
+    ours()
+    x = engine.packer.output.copy()
     feed = {bare.get_inputs()[0].name: x}
+    run = bare.run
 
     def baseline() -> None:
-        bare.run(None, feed)
+        run(None, feed)
 
-    for _ in range(200):
-        step()
+    # For reference only (not the aim's baseline): ORT's own floor, a bare IOBinding run.
+    binding = bare.io_binding()
+    y = np.zeros((1, N), dtype=np.float32)
+    binding.bind_input(bare.get_inputs()[0].name, "cpu", 0, np.float32, list(x.shape),
+                       x.ctypes.data)
+    binding.bind_output(bare.get_outputs()[0].name, "cpu", 0, np.float32, list(y.shape),
+                        y.ctypes.data)
+
+    def floor() -> None:
+        bare.run_with_iobinding(binding)
+
+    threads = tuple(int(s.get_session_options().intra_op_num_threads)
+                    for s in (engine.model.session, bare))
+    for _ in range(500):
+        ours()
         baseline()
-    ours, theirs = [], []
+        floor()
+    row = StepRow(name, [], [], [], [], threads)
+    sides = [(ours, row.ours), (baseline, row.bare), (floor, row.floor)]
     gc.disable()
     try:
-        for _ in range(repeats):
-            ours.append(time_loop(step, iterations))
-            theirs.append(time_loop(baseline, iterations))
+        for k in range(repeats):
+            # Interleaved block by block, the order reversed every other block, so drift
+            # in the machine's load falls on every side alike.
+            for fn, into in (sides if k % 2 == 0 else sides[::-1]):
+                into.append(_block(fn, iterations))
+            row.ratios.append(row.ours[-1] / row.bare[-1])
     finally:
         gc.enable()
-    return statistics.median(ours), statistics.median(theirs)
+    return row
 
 
-def bench_step(repeats: int, iterations: int) -> list[tuple[str, float, float]]:
+def bench_step(repeats: int, iterations: int) -> list[StepRow]:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for hidden in ([64, 64], [256, 128], [512, 256, 128]):
             path = Path(tmp) / "p.onnx"
             meta = build_model(path, hidden)
-            ours, theirs = _bench_one(path, meta, repeats, iterations)
-            rows.append(("-".join(map(str, hidden)), ours, theirs))
+            rows.append(_bench_one("-".join(map(str, hidden)), path, meta, repeats, iterations))
     return rows
+
+
+def p90(values: list[float]) -> float:
+    return float(np.percentile(values, 90))
 
 
 def bench_remote(samples: int) -> tuple[float, float, float] | str:
@@ -184,19 +228,34 @@ def bench_remote(samples: int) -> tuple[float, float, float] | str:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description="policy step and remote loop benchmarks")
-    parser.add_argument("--repeats", type=int, default=9)
-    parser.add_argument("--iterations", type=int, default=2000)
+    parser.add_argument("--repeats", type=int, default=200,
+                        help="interleaved blocks per side and size")
+    parser.add_argument("--iterations", type=int, default=100, help="calls per block")
     parser.add_argument("--samples", type=int, default=1000)
+    parser.add_argument("--no-remote", action="store_true", help="the in-process step only")
     args = parser.parse_args()
+    load = os.getloadavg()
     print(f"in-process policy step (pack {OBS} values, infer, map 23 joints) vs bare "
-          "InferenceSession.run")
-    print(f"  {'hidden':<14} {'bar µs':>8} {'bare µs':>8} {'ratio':>7}")
-    worst = 0.0
-    for hidden, ours, theirs in bench_step(args.repeats, args.iterations):
-        worst = max(worst, ours / theirs)
-        print(f"  {hidden:<14} {ours:8.1f} {theirs:8.1f} {ours / theirs:6.2f}×")
-    print(f"  aim ≤ 1.5×: {'met' if worst <= 1.5 else 'not met'} for every size"
-          if worst <= 1.5 else "  aim ≤ 1.5×: not met for every size (see docs/policies.md)")
+          f"InferenceSession.run; {args.repeats} interleaved blocks of {args.iterations} "
+          f"calls per side; load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
+    print(f"  {'hidden':<12} {'threads':>7} {'bar µs':>13} {'bare run µs':>13} "
+          f"{'ratio':>13} {'aim 1.5×':>8} {'moon 1.2×':>9} {'(ORT floor µs)':>14}")
+    print(f"  {'':<12} {'':>7} {'med / p90':>13} {'med / p90':>13} {'med / p90':>13}")
+    every = True
+    for row in bench_step(args.repeats, args.iterations):
+        ratio = statistics.median(row.ratios)
+        every &= ratio <= 1.5
+        print(f"  {row.hidden:<12} {f'{row.threads[0]}/{row.threads[1]}':>7} "
+              f"{statistics.median(row.ours):6.1f} {p90(row.ours):6.1f} "
+              f"{statistics.median(row.bare):6.1f} {p90(row.bare):6.1f} "
+              f"{ratio:5.2f}× {p90(row.ratios):5.2f}× "
+              f"{'met' if ratio <= 1.5 else 'NOT met':>8} {'met' if ratio <= 1.2 else 'no':>9} "
+              f"{statistics.median(row.floor):14.1f}")
+    print("  threads: intra-op threads of bar's session / the bare one; ratio: median and p90 "
+          "of the per-block ratios; ORT floor: a bare run_with_iobinding, for reference")
+    print(f"  aim ≤ 1.5× at every size: {'met' if every else 'NOT met'}")
+    if args.no_remote:
+        return 0
     result = bench_remote(args.samples)
     print(f"remote loop, JointState published → MITCommand received ({args.samples} samples, "
           "two processes, Zenoh on loopback):")
