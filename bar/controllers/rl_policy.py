@@ -173,6 +173,9 @@ class RLPolicyController(ModeController):
         self._row = np.zeros((len(p.joints), 5))
         self._row[:, STIFFNESS] = p.stiffness
         self._row[:, DAMPING] = p.damping
+        self._row_position = self._row[:, POSITION]
+        empty = np.zeros((0, 3))
+        self._state_views = (empty, empty[:, POSITION], empty[:, VELOCITY])
         self._scratch = np.zeros(len(p.joints))
         self.imu: RealtimeBuffer[Imu] = RealtimeBuffer()
         self._imu_sub = self.context.bus.subscribe(p.imu_topic, self.imu.write, IMU.qos)
@@ -231,7 +234,8 @@ class RLPolicyController(ModeController):
                                missing_base_state(self.params.base_state_topic))
                 return ReturnType.ERROR
             engine.reset()
-            self._row[:, POSITION] = engine.target_position
+            np.copyto(self._row_position, engine.target_position)
+            self._state_columns()
         return ReturnType.OK
 
     def on_cleanup(self) -> ReturnType:
@@ -241,13 +245,26 @@ class RLPolicyController(ModeController):
             self._base_sub.close()
         return ReturnType.OK
 
+    def _state_columns(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(state, its position column, its velocity column): views made once per loan.
+
+        The manager loans ``self.state`` at activation; the views are remade only when the
+        array is another one, so an inference tick makes no view (a view is an allocation).
+        """
+        state = self.state
+        views = self._state_views
+        if views[0] is not state:
+            views = (state, state[:, POSITION], state[:, VELOCITY])
+            self._state_views = views
+        return views
+
     def update(self, time: float, period: float) -> ReturnType:
         engine = self.engine
         if engine is None:
             action = self.policy.act(self.observation)
             np.multiply(self.action_scale, action, out=self._scratch)
             self._scratch += self.default_position
-            self._row[:, POSITION] = self._scratch
+            np.copyto(self._row_position, self._scratch)
             np.copyto(self.command, self._row)
             return ReturnType.OK
         tick = self._tick
@@ -255,26 +272,26 @@ class RLPolicyController(ModeController):
         if tick % self.ticks_per_step == 0:
             if tick == 0:
                 self._t0 = time
-            state = self.state
-            engine.set_state(state[:, POSITION], state[:, VELOCITY])
+            _, position, velocity = self._state_columns()
+            engine.set_state(position, velocity)
+            frame = engine.frame
             imu = self.imu.read()
             if imu is not None:
-                frame = engine.frame
-                frame.orientation[:] = imu.orientation
-                frame.angular_velocity[:] = imu.angular_velocity
+                np.copyto(frame.orientation, imu.orientation)
+                np.copyto(frame.angular_velocity, imu.angular_velocity)
             command = self.velocity_command.read()
             if command is not None:
-                command_of(command, engine.frame.velocity_command)
+                command_of(command, frame.velocity_command)
             if engine.needs_base_velocity:
                 base = self.base_state.read()
                 if base is not None:
-                    engine.frame.base_linear_velocity[:] = base.linear_velocity
+                    np.copyto(frame.base_linear_velocity, base.linear_velocity)
             target = engine.step(time - self._t0)
             if target is None:
                 self.failure = (f"{self.name}: the policy returned a non-finite action at "
                                 f"t = {time:.3f} s; not written")
                 self.log.error("%s", self.failure)
                 return ReturnType.ERROR
-            self._row[:, POSITION] = target
+            np.copyto(self._row_position, target)
         np.copyto(self.command, self._row)
         return ReturnType.OK

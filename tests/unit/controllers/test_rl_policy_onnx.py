@@ -123,3 +123,30 @@ def test_a_policy_that_reads_the_imu_refuses_to_activate_without_it(
     rig.step()
     q0, scale = META.default_joint_position[0], META.action_scale[0]
     assert rig.commands[0, POSITION] == pytest.approx(q0 - scale)  # upright: g_z = -1
+
+
+def test_an_inference_tick_allocates_no_array(rig: Rig, tmp_path: Path) -> None:
+    """Every tick infers (policy_dt = one tick) and reads an IMU; tracemalloc, no timer."""
+    from policy.allocations import EMPTY_ARRAY, peak_above_start
+
+    terms = [{"name": "joint_position"}, {"name": "last_action"},
+             {"name": "base_angular_velocity"}, {"name": "projected_gravity"}]
+    meta = metadata(policy_dt=1.0 / 500.0, observations=terms)
+    weights = np.random.default_rng(0).normal(0.0, 0.2, (2 * N + 6, N))
+    path = bar_policy(tmp_path / "p.onnx", meta, weights=weights)
+    controller = rig.add(NAME, TYPE, params(path, observation_dim=2 * N + 6))
+    assert controller.ticks_per_step == 1
+    rig.bus.publisher("/imu/data").publish(
+        Imu(orientation=np.array([0.99, 0.0, 0.14, 0.0]), angular_velocity=np.array(
+            [0.1, -0.2, 0.3])))
+    rig.set_state(position=[0.2, -0.5, 0.3, 1.0], velocity=[0.1, 0.0, -0.1, 0.2])
+    rig.switch(activate=[NAME])
+
+    def tick(k: int) -> object:
+        assert controller.update(0.002 * k, 0.002) is ReturnType.OK
+        return None
+
+    peak = peak_above_start(tick, 200)
+    assert peak < EMPTY_ARRAY, f"an inference tick allocated {peak} bytes at its peak"
+    assert controller.engine is not None and controller.engine.steps >= 200
+    assert np.any(controller.command[:, POSITION] != META.default_joint_position)

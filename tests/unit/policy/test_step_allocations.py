@@ -1,16 +1,11 @@
 """A policy step after warm-up allocates no numpy array (tracemalloc, not a timer).
 
-numpy reports every array's data to tracemalloc and every ndarray object (a view too) is a
-Python allocation, so an array made and dropped inside a step shows in the peak. What a
-step may still allocate is a few Python scalars (the float sum of the finite check, the
-step counter): far less than one ndarray object.
+What a step may still allocate is a few Python scalars (the episode time, the step
+counter): less than one ndarray object (see :mod:`.allocations`).
 """
 
 from __future__ import annotations
 
-import sys
-import tracemalloc
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -20,10 +15,8 @@ import pytest
 from bar.policy.engine import PolicyEngine
 from bar.policy.onnx_model import OnnxPolicyModel
 
+from .allocations import EMPTY_ARRAY, peak_above_start
 from .policy_files import JOINTS, N, bar_policy, metadata
-
-EMPTY_ARRAY = sys.getsizeof(np.empty(0))
-"""The bytes of the smallest ndarray object: one more than the step may allocate."""
 
 TERMS: list[dict[str, Any]] = [
     {"name": "base_angular_velocity", "scale": 0.25, "clip": [-3.0, 3.0]},
@@ -34,27 +27,6 @@ TERMS: list[dict[str, Any]] = [
     {"name": "last_action"},
     {"name": "phase_clock", "params": {"period_s": 0.8}},
 ]
-
-
-def peak_above_start(step: Callable[[int], object], steps: int) -> int:
-    """Peak bytes allocated above the starting level while calling ``step`` ``steps`` times,
-    less what the same loop around a step that does nothing shows (the harness's own)."""
-    return _peak(step, steps) - _peak(lambda k: None, steps)
-
-
-def _peak(step: Callable[[int], object], steps: int) -> int:
-    for k in range(20):  # warm-up: lazy state outside the measurement
-        step(k)
-    tracemalloc.start()
-    try:
-        tracemalloc.reset_peak()
-        base, _ = tracemalloc.get_traced_memory()
-        for k in range(steps):
-            step(k)
-        _, peak = tracemalloc.get_traced_memory()
-    finally:
-        tracemalloc.stop()
-    return peak - base
 
 
 def engine_for(tmp_path: Path, target: list[str], **meta: Any) -> PolicyEngine:
