@@ -75,22 +75,27 @@ def build_model(path: Path, hidden: list[int]) -> PolicyMetadata:
 
 @dataclass
 class StepRow:
-    """One MLP size: per-block means (µs) of each side, and the per-block ratios."""
+    """One MLP size: the per-block means (µs) of each side."""
 
     hidden: str
     ours: list[float]
     bare: list[float]
     floor: list[float]
-    ratios: list[float]
     threads: tuple[int, int]
 
 
 def _block(fn: Callable[[], object], iterations: int) -> float:
-    """Mean µs of one call of ``fn`` over ``iterations`` calls in a row."""
-    start = time.perf_counter_ns()
+    """Mean CPU µs of one call of ``fn`` over ``iterations`` calls in a row.
+
+    The process's CPU time, not the wall clock: on a machine shared with other work a block
+    the scheduler preempts would count the other work's time (a block of 100 steps is
+    ~1 ms, a time slice several). Both sides are measured alike; the sessions run in the
+    calling thread (one intra-op thread), so nothing of theirs escapes the count.
+    """
+    start = time.process_time_ns()
     for _ in range(iterations):
         fn()
-    return (time.perf_counter_ns() - start) / iterations / 1000.0
+    return (time.process_time_ns() - start) / iterations / 1000.0
 
 
 def _bench_one(name: str, path: Path, meta: PolicyMetadata, repeats: int,
@@ -137,7 +142,7 @@ def _bench_one(name: str, path: Path, meta: PolicyMetadata, repeats: int,
         ours()
         baseline()
         floor()
-    row = StepRow(name, [], [], [], [], threads)
+    row = StepRow(name, [], [], [], threads)
     sides = [(ours, row.ours), (baseline, row.bare), (floor, row.floor)]
     gc.disable()
     try:
@@ -146,7 +151,6 @@ def _bench_one(name: str, path: Path, meta: PolicyMetadata, repeats: int,
             # in the machine's load falls on every side alike.
             for fn, into in (sides if k % 2 == 0 else sides[::-1]):
                 into.append(_block(fn, iterations))
-            row.ratios.append(row.ours[-1] / row.bare[-1])
     finally:
         gc.enable()
     return row
@@ -243,16 +247,17 @@ def main() -> int:
     print(f"  {'':<12} {'':>7} {'med / p90':>13} {'med / p90':>13} {'med / p90':>13}")
     every = True
     for row in bench_step(args.repeats, args.iterations):
-        ratio = statistics.median(row.ratios)
+        ratio = statistics.median(row.ours) / statistics.median(row.bare)
+        tail = p90(row.ours) / p90(row.bare)
         every &= ratio <= 1.5
         print(f"  {row.hidden:<12} {f'{row.threads[0]}/{row.threads[1]}':>7} "
               f"{statistics.median(row.ours):6.1f} {p90(row.ours):6.1f} "
               f"{statistics.median(row.bare):6.1f} {p90(row.bare):6.1f} "
-              f"{ratio:5.2f}× {p90(row.ratios):5.2f}× "
+              f"{ratio:5.2f}× {tail:5.2f}× "
               f"{'met' if ratio <= 1.5 else 'NOT met':>8} {'met' if ratio <= 1.2 else 'no':>9} "
               f"{statistics.median(row.floor):14.1f}")
-    print("  threads: intra-op threads of bar's session / the bare one; ratio: median and p90 "
-          "of the per-block ratios; ORT floor: a bare run_with_iobinding, for reference")
+    print("  threads: intra-op threads of bar's session / the bare one; ratio: of the medians "
+          "(the aim) and of the p90s; ORT floor: a bare run_with_iobinding, for reference")
     print(f"  aim ≤ 1.5× at every size: {'met' if every else 'NOT met'}")
     if args.no_remote:
         return 0
