@@ -82,9 +82,18 @@ class ObservationPacker:
         self.output = np.zeros((1, self.dim), dtype=np.float32)
         """The packed vector, shaped (1, dim) for the ONNX input; reused every step."""
         flat = self.output[0]
+        self._output_flat = flat
         self._current = flat if self._plain else np.zeros(self.current_dim)
         self._slices: list[NDArray[np.float64]] = []
-        self._history: list[tuple[NDArray[np.float32], NDArray[np.float64], int]] = []
+        # History: the new output is one gather from [previous output | current values],
+        # both float32 (``_stage``): each block takes the next block's previous values, the
+        # newest block the current ones; after a reset every block takes the current ones.
+        dim = self.dim
+        self._stage = np.zeros(dim + self.current_dim, dtype=np.float32)
+        self._stage_previous = self._stage[:dim]
+        self._stage_current = self._stage[dim:]
+        self._shift = np.zeros(dim, dtype=np.intp)
+        self._fill = np.zeros(dim, dtype=np.intp)
         start = 0
         out_start = 0
         for term, spec in zip(self.terms, specs, strict=True):
@@ -94,8 +103,12 @@ class ObservationPacker:
             lo, hi = spec.clip_bounds()
             low[span], high[span] = lo, hi
             self._slices.append(self._current[span])
-            block = flat[out_start:out_start + size * spec.history]
-            self._history.append((block, self._current[span], size))
+            values = dim + start + np.arange(size)
+            for j in range(spec.history):
+                block = slice(out_start + j * size, out_start + (j + 1) * size)
+                self._fill[block] = values
+                self._shift[block] = values if j == spec.history - 1 else \
+                    np.arange(block.start, block.stop) + size
             start += size
             out_start += size * spec.history
         self.labels = [
@@ -175,9 +188,10 @@ class ObservationPacker:
                 minimum(work, high, out=work)
             if scale is not None:
                 multiply(work, scale, work)
-            copyto(current, work)  # plain: the float32 ONNX input itself
-            if shift is not None:
-                shift()
+            if shift is None:
+                copyto(current, work)  # plain: the float32 ONNX input itself
+            else:
+                shift(work)
 
         return pack
 
@@ -208,15 +222,16 @@ class ObservationPacker:
         self._fresh = False
         return self.output
 
-    def _shift_history(self) -> None:
-        """Shift each term's history by one block and write the current values last."""
-        fresh = self._fresh
-        for block, values, size in self._history:
-            if fresh:
-                block.reshape(-1, size)[:] = values
-            else:
-                block[:-size] = block[size:]
-                block[-size:] = values
+    def _shift_history(self, values: NDArray[np.float64] | None = None) -> None:
+        """Shift each term's history by one block and write the current values last.
+
+        Three calls whatever the terms: stage the previous output and ``values`` (default
+        the current vector), gather the new output from the stage.
+        """
+        np.copyto(self._stage_previous, self._output_flat)
+        np.copyto(self._stage_current, self._current if values is None else values)
+        self._stage.take(self._fill if self._fresh else self._shift, None, self._output_flat,
+                         "clip")
         self._fresh = False
 
 

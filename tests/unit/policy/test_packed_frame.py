@@ -102,3 +102,28 @@ def test_iobinding_run_gives_what_session_run_gives(tmp_path: Path) -> None:
     expected = model.session.run([model.output_name], model._feed)[0].reshape(-1)
     np.testing.assert_allclose(model.run(), expected)
     assert np.any(expected != 0.0)
+
+
+def test_history_blocks_hold_the_last_steps_oldest_first_as_a_plain_packer_saw_them() -> None:
+    """Checked against a reference built from a history-free packer's vectors, step by step."""
+    with_history = [ObservationTermSpec.model_validate(s) for s in SPECS]
+    plain = [s.model_copy(update={"history": 1}) for s in with_history]
+    ctx = TermContext(JOINTS, DEFAULT, 0.02)
+    packer, current = ObservationPacker(with_history, ctx), ObservationPacker(plain, ctx)
+    frame, data = packed_frame(N)
+    packer.bind_frame(frame, data)
+    assert any(h > 1 for _, _, h in packer.labels)
+    rng = np.random.default_rng(5)
+    seen: list[np.ndarray] = []
+    for step in range(5):
+        for name in FRAME_FIELDS:
+            getattr(frame, name)[:] = rng.normal(0.0, 0.6, getattr(frame, name).size)
+        frame.time = 0.02 * step
+        seen.append(current.pack(frame)[0].copy())
+        expected, start = [], 0
+        for _, size, history in packer.labels:
+            last = [seen[max(0, len(seen) - history + j)] for j in range(history)]
+            expected += [v[start:start + size] for v in last]
+            start += size
+        got = packer.pack(frame)[0]
+        np.testing.assert_allclose(got, np.concatenate(expected), rtol=1e-6, atol=1e-7)

@@ -29,9 +29,15 @@ TERMS: list[dict[str, Any]] = [
 ]
 
 
-def engine_for(tmp_path: Path, target: list[str], **meta: Any) -> PolicyEngine:
-    m = metadata(observations=TERMS, **meta)
-    obs = 3 + 3 + 2 + 3 * N + 2
+HISTORY = [dict(t, history=3) if t["name"] in ("projected_gravity", "joint_velocity") else t
+           for t in TERMS]
+
+
+def engine_for(tmp_path: Path, target: list[str], terms: list[dict[str, Any]] = TERMS,
+               **meta: Any) -> PolicyEngine:
+    m = metadata(observations=terms, **meta)
+    obs = sum(t.get("history", 1) * size for t, size in zip(terms, (3, 3, 2, N, N, N, 2),
+                                                             strict=True))
     weights = np.random.default_rng(0).normal(0.0, 0.3, (obs, N))
     path = bar_policy(tmp_path / "p.onnx", m, weights=weights)
     return PolicyEngine(m, OnnxPolicyModel(path), target)
@@ -39,10 +45,12 @@ def engine_for(tmp_path: Path, target: list[str], **meta: Any) -> PolicyEngine:
 
 @pytest.mark.parametrize("order", ["same order", "permuted"])
 @pytest.mark.parametrize("clip", [None, [(-0.3, 0.3)] * N], ids=["no clip", "action clip"])
+@pytest.mark.parametrize("terms", [TERMS, HISTORY], ids=["plain", "history"])
 def test_a_policy_step_allocates_no_array_after_warm_up(
-        tmp_path: Path, order: str, clip: list[tuple[float, float]] | None) -> None:
+        tmp_path: Path, order: str, clip: list[tuple[float, float]] | None,
+        terms: list[dict[str, Any]]) -> None:
     target = list(JOINTS) if order == "same order" else list(reversed(JOINTS))
-    engine = engine_for(tmp_path, target, action_clip=clip)
+    engine = engine_for(tmp_path, target, terms, action_clip=clip)
     assert engine.model.run_bound is not None  # the IOBinding path is the one measured
     q = np.linspace(-0.2, 0.3, N)
     dq = np.linspace(0.5, -0.5, N)
