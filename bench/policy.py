@@ -5,8 +5,13 @@
    joint positions, joint velocities, last action, phase clock — a typical locomotion
    layout for bar_lite's 23 joints, 80 values), run the session, check the action is
    finite and map it to position targets in the controller's joint order. **Baseline**:
-   ``InferenceSession.run`` on the same model and an input of the same size, nothing else.
-   Both take turns, repeat by repeat, in the same run; medians are reported.
+   ``InferenceSession.run`` on the same model, in a session of its own made with the same
+   ``SessionOptions`` (one intra-op thread, printed for both), fed the observation bar
+   packs, nothing else. The two take turns block by block (``--iterations`` calls a block,
+   ``--repeats`` blocks each, the order reversed every other block) in the same run; each
+   block is timed in process CPU time (``--clock wall`` for the wall clock), and the
+   median and p90 of the blocks are printed with their ratios. A bare
+   ``run_with_iobinding`` (ORT's own floor) is measured alike, for reference only.
    Three MLP sizes (hidden layers 64-64, 256-128, 512-256-128 with tanh); weights are
    random with a fixed seed — the numbers do not depend on them.
 
@@ -17,7 +22,8 @@
    bar_lite with the demo policy; states are stamped on the 20 ms policy grid so every one
    is answered, sent one at a time.
 
-    .venv/bin/python bench/policy.py [--repeats 9] [--iterations 2000] [--samples 1000]
+    .venv/bin/python bench/policy.py [--repeats 200] [--iterations 100] [--clock cpu]
+                                     [--samples 1000] [--no-remote]
 """
 
 from __future__ import annotations
@@ -84,6 +90,9 @@ class StepRow:
     threads: tuple[int, int]
 
 
+CLOCK = time.process_time_ns
+
+
 def _block(fn: Callable[[], object], iterations: int) -> float:
     """Mean CPU µs of one call of ``fn`` over ``iterations`` calls in a row.
 
@@ -92,10 +101,11 @@ def _block(fn: Callable[[], object], iterations: int) -> float:
     ~1 ms, a time slice several). Both sides are measured alike; the sessions run in the
     calling thread (one intra-op thread), so nothing of theirs escapes the count.
     """
-    start = time.process_time_ns()
+    clock = CLOCK
+    start = clock()
     for _ in range(iterations):
         fn()
-    return (time.process_time_ns() - start) / iterations / 1000.0
+    return (clock() - start) / iterations / 1000.0
 
 
 def _bench_one(name: str, path: Path, meta: PolicyMetadata, repeats: int,
@@ -236,12 +246,17 @@ def main() -> int:
                         help="interleaved blocks per side and size")
     parser.add_argument("--iterations", type=int, default=100, help="calls per block")
     parser.add_argument("--samples", type=int, default=1000)
+    parser.add_argument("--clock", choices=("cpu", "wall"), default="cpu",
+                        help="time blocks in process CPU time (default) or on the wall clock")
     parser.add_argument("--no-remote", action="store_true", help="the in-process step only")
     args = parser.parse_args()
+    global CLOCK
+    CLOCK = time.process_time_ns if args.clock == "cpu" else time.perf_counter_ns
     load = os.getloadavg()
     print(f"in-process policy step (pack {OBS} values, infer, map 23 joints) vs bare "
           f"InferenceSession.run; {args.repeats} interleaved blocks of {args.iterations} "
-          f"calls per side; load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
+          f"calls per side, {args.clock} time; load average "
+          f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
     print(f"  {'hidden':<12} {'threads':>7} {'bar µs':>13} {'bare run µs':>13} "
           f"{'ratio':>13} {'aim 1.5×':>8} {'moon 1.2×':>9} {'(ORT floor µs)':>14}")
     print(f"  {'':<12} {'':>7} {'med / p90':>13} {'med / p90':>13} {'med / p90':>13}")

@@ -96,12 +96,17 @@ def test_iobinding_run_gives_what_session_run_gives(tmp_path: Path) -> None:
     path = bar_policy(tmp_path / "p.onnx", meta)
     engine = PolicyEngine(meta, OnnxPolicyModel(path), JOINTS)
     model = engine.model
-    assert model._binding is not None  # the fast path is the one measured here
-    engine.frame.position[:] = np.add(meta.default_joint_position, [0.4, -0.2, 0.1, 0.3])
-    engine.packer.pack(engine.frame)
-    expected = model.session.run([model.output_name], model._feed)[0].reshape(-1)
-    np.testing.assert_allclose(model.run(), expected)
-    assert np.any(expected != 0.0)
+    assert model.run_bound is not None  # the fast path is the one measured here
+    bound = model.bound_action
+    for offset in ([0.4, -0.2, 0.1, 0.3], [-0.1, 0.5, 0.0, -0.3], [0.0, 0.0, 0.2, 0.0]):
+        # Bound once: each run reads the packer's buffer as it is now, writes the same output.
+        engine.frame.position[:] = np.add(meta.default_joint_position, offset)
+        engine.packer.pack(engine.frame)
+        expected = model.session.run([model.output_name], model._feed)[0].reshape(-1)
+        got = model.run()
+        assert got is bound
+        np.testing.assert_allclose(got, expected)
+        assert np.any(expected != 0.0)
 
 
 def test_history_blocks_hold_the_last_steps_oldest_first_as_a_plain_packer_saw_them() -> None:
