@@ -199,8 +199,13 @@ def bench_remote(samples: int) -> tuple[float, float, float] | str:
                             "mode_manager.yaml\n\nhardware:", 1)
         config = Path(tmp) / "robot.yaml"
         config.write_text(text)
+        from bar.config import load_config
+
+        loaded = load_config(config)
         bus = Bus()
-        bridge = ZenohBridge(bus, listen=[endpoint], publish=["/lite/joint_states"],
+        # The stack's side in the robot's own key space (bar/<robot>), as bar sim's bridge.
+        bridge = ZenohBridge(bus, listen=[endpoint], key_prefix=loaded.config.transport.key_space(),
+                             publish=["/lite/joint_states"],
                              subscribe=["/remote_policy_controller/command"]).open()
         bridge.watch_alive("policy_runner/remote_policy_controller")
         runner = subprocess.Popen([sys.executable, "-m", "bar.cli.main", "policy", "run",
@@ -217,9 +222,7 @@ def bench_remote(samples: int) -> tuple[float, float, float] | str:
                 got.set()
 
             bus.subscribe("/remote_policy_controller/command", on_command)
-            from bar.config import load_config
-
-            names = load_config(config).robot.joint_names
+            names = loaded.robot.joint_names
             pub = bus.publisher("/lite/joint_states")
             latencies = []
             for k in range(samples + 50):
