@@ -11,7 +11,7 @@ block with its values (as IsaacLab's circular buffer does).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -82,9 +82,18 @@ class ObservationPacker:
         self.output = np.zeros((1, self.dim), dtype=np.float32)
         """The packed vector, shaped (1, dim) for the ONNX input; reused every step."""
         flat = self.output[0]
+        self._output_flat = flat
         self._current = flat if self._plain else np.zeros(self.current_dim)
         self._slices: list[NDArray[np.float64]] = []
-        self._history: list[tuple[NDArray[np.float32], NDArray[np.float64], int]] = []
+        # History: the new output is one gather from [previous output | current values],
+        # both float32 (``_stage``): each block takes the next block's previous values, the
+        # newest block the current ones; after a reset every block takes the current ones.
+        dim = self.dim
+        self._stage = np.zeros(dim + self.current_dim, dtype=np.float32)
+        self._stage_previous = self._stage[:dim]
+        self._stage_current = self._stage[dim:]
+        self._shift = np.zeros(dim, dtype=np.intp)
+        self._fill = np.zeros(dim, dtype=np.intp)
         start = 0
         out_start = 0
         for term, spec in zip(self.terms, specs, strict=True):
@@ -94,8 +103,12 @@ class ObservationPacker:
             lo, hi = spec.clip_bounds()
             low[span], high[span] = lo, hi
             self._slices.append(self._current[span])
-            block = flat[out_start:out_start + size * spec.history]
-            self._history.append((block, self._current[span], size))
+            values = dim + start + np.arange(size)
+            for j in range(spec.history):
+                block = slice(out_start + j * size, out_start + (j + 1) * size)
+                self._fill[block] = values
+                self._shift[block] = values if j == spec.history - 1 else \
+                    np.arange(block.start, block.stop) + size
             start += size
             out_start += size * spec.history
         self.labels = [
@@ -110,6 +123,8 @@ class ObservationPacker:
         self._gather: tuple[NDArray[np.float64], NDArray[np.intp], NDArray[np.float64],
                             NDArray[np.float64] | None] | None = None
         self._computed = self._calls
+        self.pack_bound: Callable[[], None] | None = None
+        """After :meth:`bind_frame`: pack the bound frame into :attr:`output`, no argument."""
 
     def bind_frame(self, frame: Frame, data: NDArray[np.float64]) -> None:
         """Pack ``frame`` (made by :func:`packed_frame`, ``data`` its buffer) in one pass.
@@ -143,26 +158,48 @@ class ObservationPacker:
         self._bound = frame
         self._computed = computed
         self._gather = (data, index, work, offset if offset.any() else None)
+        self.pack_bound = self._compile(frame)
+
+    def _compile(self, frame: Frame) -> Callable[[], None]:
+        """:meth:`pack` for the bound ``frame`` as one closure over locals (no lookups).
+
+        The scale stays in float64, in place, and ``np.copyto`` casts into the float32 ONNX
+        input: a ufunc asked to cast into ``out`` allocates a buffer for it every call.
+        """
+        assert self._gather is not None
+        data, index, work, offset = self._gather
+        take = data.take
+        computed = tuple(self._computed)
+        low, high = self._clip if self._clip is not None else (None, None)
+        scale = self._scale
+        current = self._current
+        shift = None if self._plain else self._shift_history
+        subtract, maximum, minimum = np.subtract, np.maximum, np.minimum
+        multiply, copyto = np.multiply, np.copyto
+
+        def pack() -> None:
+            take(index, None, work, "clip")  # mode: see PolicyEngine.set_state
+            for compute, out in computed:
+                compute(frame, out)
+            if offset is not None:
+                subtract(work, offset, work)
+            if low is not None and high is not None:
+                maximum(work, low, out=work)
+                minimum(work, high, out=work)
+            if scale is not None:
+                multiply(work, scale, work)
+            if shift is None:
+                copyto(current, work)  # plain: the float32 ONNX input itself
+            else:
+                shift(work)
+
+        return pack
 
     def pack(self, frame: Frame) -> NDArray[np.float32]:
         """Compute every term for ``frame``; return :attr:`output` (shape (1, dim))."""
-        gather = self._gather
-        if gather is None or frame is not self._bound:
+        if self.pack_bound is None or frame is not self._bound:
             return self._pack_terms(frame)
-        data, index, work, offset = gather
-        data.take(index, out=work, mode="clip")  # mode: see PolicyEngine.set_state
-        for compute, out in self._computed:
-            compute(frame, out)
-        if offset is not None:
-            np.subtract(work, offset, out=work)
-        if self._clip is not None:
-            np.maximum(work, self._clip[0], out=work)
-            np.minimum(work, self._clip[1], out=work)
-        if self._scale is not None:
-            np.multiply(work, self._scale, out=work)
-        np.copyto(self._current, work)  # plain: the float32 ONNX input itself
-        if not self._plain:
-            self._shift_history()
+        self.pack_bound()
         return self.output
 
     def reset(self) -> None:
@@ -185,15 +222,16 @@ class ObservationPacker:
         self._fresh = False
         return self.output
 
-    def _shift_history(self) -> None:
-        """Shift each term's history by one block and write the current values last."""
-        fresh = self._fresh
-        for block, values, size in self._history:
-            if fresh:
-                block.reshape(-1, size)[:] = values
-            else:
-                block[:-size] = block[size:]
-                block[-size:] = values
+    def _shift_history(self, values: NDArray[np.float64] | None = None) -> None:
+        """Shift each term's history by one block and write the current values last.
+
+        Three calls whatever the terms: stage the previous output and ``values`` (default
+        the current vector), gather the new output from the stage.
+        """
+        np.copyto(self._stage_previous, self._output_flat)
+        np.copyto(self._stage_current, self._current if values is None else values)
+        self._stage.take(self._fill if self._fresh else self._shift, None, self._output_flat,
+                         "clip")
         self._fresh = False
 
 
