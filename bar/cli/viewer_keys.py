@@ -17,7 +17,8 @@ from __future__ import annotations
 
 import logging
 import threading
-from typing import Any
+
+from bar.hardware.base import Hardware, WatchesFloatingBase
 
 RELEASE_KEY = ord("9")
 """GLFW's key code of 9 (GLFW codes printable keys by their ASCII upper-case character)."""
@@ -28,7 +29,7 @@ log = logging.getLogger(__name__)
 class ViewerKeys:
     """The viewer's ``key_callback``, and the loop hook that acts on the keys pressed."""
 
-    def __init__(self, hardware: Any) -> None:
+    def __init__(self, hardware: Hardware) -> None:
         self._hardware = hardware
         self._release = threading.Event()
         self.messages: list[str] = []
@@ -44,8 +45,8 @@ class ViewerKeys:
         if not self._release.is_set():
             return
         self._release.clear()
-        release = getattr(self._hardware, "release_support", None)
-        message = (str(release(t, "viewer key 9")) if release is not None
+        hw = self._hardware
+        message = (hw.release_support(t, "viewer key 9") if isinstance(hw, WatchesFloatingBase)
                    else "key 9: no support to release on this hardware")
         self.messages.append(message)
         log.info("t = %.3f s: %s", t, message)
