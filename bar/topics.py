@@ -86,6 +86,16 @@ CMD_VEL = Topic("/cmd_vel", "Twist", reliable(1))
 VELOCITY_COMMAND = Topic("/velocity_command", "Twist", reliable(1))
 """The velocity command policies read: requests clamped and gated by the mode manager."""
 
+# ----------------------------------------------------------- recordings' own channels
+TF = Topic("/tf", "TFMessage", reliable(10))
+"""tf2_msgs/TFMessage: each moving body's pose in its parent (recordings and the live view)."""
+TF_STATIC = Topic("/tf_static", "TFMessage", latched())
+"""tf2_msgs/TFMessage: the bodies that never move relative to their parents, once."""
+SCENE = Topic("/robot_scene", "SceneUpdate", latched())
+"""foxglove.SceneUpdate: every geom of the model, each in its body's frame (Foxglove's 3D)."""
+RECORDING_ONLY: tuple[Topic, ...] = (JOINT_COMMANDS, TF, TF_STATIC, SCENE)
+"""Names recordings and the live view write that are no bus topic."""
+
 # ------------------------------------------------------------ per-controller topics
 CONTROLLER_COMMAND = ControllerTopic("command", "MITCommand", reliable(4))
 """Where a bar/RemotePolicyController reads the MIT commands it executes."""

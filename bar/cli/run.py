@@ -31,6 +31,7 @@ from bar.hardware.base import HasCounters, HasExitReport
 from bar.input import GamepadPublisher, KeyboardIntents
 from bar.input.keyboard import help_line
 from bar.introspect.server import IntrospectionServer
+from bar.record import McapRecorder
 from bar.record.live import LiveServer
 from bar.ros2.bridge import start_ros2
 from bar.runtime import ControlLoop, WallClock, build_stack
@@ -59,6 +60,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--priority", type=int, default=80, help="SCHED_FIFO priority (default 80)")
     p.add_argument("--no-transport", action="store_true",
                    help="do not open the Zenoh bridge (bar mode, remote policy runners)")
+    p.add_argument("--record", metavar="FILE.mcap",
+                   help="record to MCAP: ROS 2 types and /tf (bar[ros2]), bar's JSON for the "
+                        "rest (docs/ros2.md)")
     p.add_argument("--live", action="store_true",
                    help="serve the run to Foxglove on ws://127.0.0.1:8765 (needs bar[live])")
     p.add_argument("--live-port", type=int, default=8765, metavar="PORT",
@@ -181,6 +185,8 @@ def run(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace, err: Console) -> int:
     if args.summary:  # before any motor moves, as bar sim does (docs/cli.md)
         check_output(args.summary, "summary")
+    if args.record:
+        check_output(args.record, "recording")
     script = parse_script(args.script) if args.script else []
     report = load_validated(args.config)
     loaded = report.loaded
@@ -214,7 +220,7 @@ def _run(args: argparse.Namespace, err: Console) -> int:
     bridge = None if args.no_transport else _open_bridge(stack)
     introspection = (IntrospectionServer(loop, bridge.session, bridge.prefix).open()
                      if bridge is not None else None)
-    ros2 = live = None
+    ros2 = live = recording = None
     with STOPS.cooperative(note=err.note, shielding="the motors have left motor mode"):
         try:
             ros2 = start_ros2(stack, args.ros2)
@@ -223,6 +229,10 @@ def _run(args: argparse.Namespace, err: Console) -> int:
                 _say(f"live: Foxglove on {live.url}")
             if ros2 is not None:
                 _say(f"ros2: node {ros2.spec.node_name} on the ROS 2 graph (docs/ros2.md)")
+            if args.record:  # a writer thread of its own: the loop only hands it copies
+                recording = McapRecorder(args.record, loop, background=True)
+                for note in recording.notes:
+                    _say(f"record: note: {note}")
             freeze_heap()  # the long full collection happens before any motor is enabled
             loop.start()
             if runner is not None:  # script times count from here, as --duration does
@@ -253,6 +263,8 @@ def _run(args: argparse.Namespace, err: Console) -> int:
             _shutdown(loop, keyboard, gamepad)
             for line in _motor_report(stack):  # said before a deferred signal may end it
                 _say(line)
+            if recording is not None:
+                recording.close()
             if live is not None:
                 live.close()
             if ros2 is not None:
@@ -267,8 +279,16 @@ def _run(args: argparse.Namespace, err: Console) -> int:
         _say(line)
     forced = exit_code(STOPS.first) if STOPS.first is not None else (
         130 if result.reason == "interrupted" else None)
-    return finish_session(stack, result, recorder, runner, realtime, args.summary, _say,
+    if recording is not None:
+        if recording.error:
+            _say(f"bar run: error: {recording.error}")
+        else:
+            dropped = f", {recording.dropped} dropped: the writer fell behind" \
+                if recording.dropped else ""
+            _say(f"recording: {args.record} ({recording.messages} messages{dropped})")
+    code = finish_session(stack, result, recorder, runner, realtime, args.summary, _say,
                           forced)
+    return 1 if code == 0 and recording is not None and recording.error else code
 
 
 def _banner(stack: Stack, config: str) -> str:

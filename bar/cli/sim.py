@@ -29,7 +29,6 @@ from bar.hardware.mujoco_base import format_base, release_markers
 from bar.introspect.server import IntrospectionServer
 from bar.record import McapRecorder, plot_recording
 from bar.record.live import LiveServer
-from bar.record.ros2_recorder import Ros2McapRecorder
 from bar.ros2.bridge import start_ros2
 from bar.runtime import ControlLoop, build_stack
 from bar.runtime.piano_session import piano_script
@@ -65,9 +64,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
                         "the script starts remote, else none")
     p.add_argument("--realtime", action="store_true", help="pace the run to the wall clock")
     p.add_argument("--viewer", action="store_true", help="show MuJoCo's viewer")
-    p.add_argument("--record", metavar="FILE.mcap", help="record topics to MCAP")
-    p.add_argument("--record-ros2", metavar="FILE.mcap",
-                   help="record in ROS 2 types (JointState, Imu, /tf …; needs bar[ros2])")
+    p.add_argument("--record", metavar="FILE.mcap",
+                   help="record to MCAP: ROS 2 types, /tf and the 3D scene (with bar[ros2] and "
+                        "bar[live]; docs/ros2.md), bar's JSON for the rest")
+    p.add_argument("--record-ros2", metavar="FILE.mcap", help="deprecated: --record")
     p.add_argument("--plot", metavar="FILE.png", help="plot joints and modes at the end")
     p.add_argument("--summary", metavar="FILE.json", help="write the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -189,6 +189,10 @@ def run(args: argparse.Namespace) -> int:
     the recording and the summary are written whole, and the status is 128 + the signal.
     A second signal is deferred until they are; it skips only the plot.
     """
+    if args.record_ros2:
+        if args.record and args.record != args.record_ros2:
+            raise BarError("--record-ros2 is --record (deprecated): give one of them")
+        args.record = args.record_ros2
     for path, what in ((args.record, "recording"), (args.plot, "plot"),
                        (args.summary, "summary")):
         if path:
@@ -230,7 +234,11 @@ def _run(args: argparse.Namespace, script: list[ScriptEvent], loop: ControlLoop,
         temp_dir = tempfile.TemporaryDirectory(prefix="bar-sim-")
         record_path = str(Path(temp_dir.name) / "run.mcap")
     recorder = McapRecorder(record_path, loop) if record_path else None
-    ros2_recorder = Ros2McapRecorder(args.record_ros2, loop) if args.record_ros2 else None
+    if recorder is not None and args.record:
+        for note in recorder.notes:
+            err.say(f"bar sim: note: {note}")
+    if args.record_ros2 and not args.quiet:
+        err.say("bar sim: note: --record-ros2 is deprecated; --record writes ROS 2 types")
     hardware = loop.stack.hardware
 
     def diverged() -> str:
@@ -279,8 +287,6 @@ def _run(args: argparse.Namespace, script: list[ScriptEvent], loop: ControlLoop,
             remote_runner.close()
         if recorder is not None:
             recorder.close()
-        if ros2_recorder is not None:
-            ros2_recorder.close()
         loop.stop()
     if STOPS.requested() and not summary.stopped_by:  # the signal came after the last tick
         summary.interrupted, summary.stopped_by = True, stopped_by()
@@ -297,9 +303,6 @@ def _run(args: argparse.Namespace, script: list[ScriptEvent], loop: ControlLoop,
         failures.append(recorder.error)
     elif args.record:
         out.say(f"recording: {args.record} ({recorder.messages if recorder else 0} messages)")
-    if ros2_recorder is not None:
-        out.say(f"recording (ROS 2 types): {args.record_ros2} "
-                f"({sum(ros2_recorder.messages.values())} messages)")
     if args.summary:
         written = _write_summary(Path(args.summary), summary)
         if written:

@@ -40,10 +40,11 @@ def _series(rows: list[tuple[float, dict[str, Any]]], key: str) -> tuple[Any, An
 def mode_bands(
     rows: list[tuple[float, dict[str, Any]]], end: float
 ) -> list[tuple[float, float, str]]:
-    """(start, end, state) spans from /control_mode messages."""
+    """(start, end, state) spans from /control_mode messages (bar's JSON ``state``, or the
+    ROS 2 String's ``mode``)."""
     bands: list[tuple[float, float, str]] = []
     for t, msg in rows:
-        state = msg.get("state", "")
+        state = msg.get("state", msg.get("mode", ""))
         if bands and bands[-1][2] == state:
             continue
         if bands:

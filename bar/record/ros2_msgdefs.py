@@ -34,6 +34,18 @@ MSGDEFS: dict[str, str] = {
         + _deps(("std_msgs/Header", HEADER), ("builtin_interfaces/Time", TIME),
                 ("geometry_msgs/Quaternion", QUATERNION), ("geometry_msgs/Vector3", VECTOR3))),
     "std_msgs/msg/String": "string data\n",
+    "sensor_msgs/msg/Joy": (
+        "std_msgs/Header header\nfloat32[] axes\nint32[] buttons\n"
+        + _deps(("std_msgs/Header", HEADER), ("builtin_interfaces/Time", TIME))),
+    "geometry_msgs/msg/Twist": (
+        "Vector3 linear\nVector3 angular\n" + _deps(("geometry_msgs/Vector3", VECTOR3))),
+    "diagnostic_msgs/msg/DiagnosticArray": (
+        "std_msgs/Header header\nDiagnosticStatus[] status\n"
+        + _deps(("std_msgs/Header", HEADER), ("builtin_interfaces/Time", TIME),
+                ("diagnostic_msgs/DiagnosticStatus",
+                 "byte level\nstring name\nstring message\nstring hardware_id\n"
+                 "KeyValue[] values\n"),
+                ("diagnostic_msgs/KeyValue", "string key\nstring value\n"))),
     "tf2_msgs/msg/TFMessage": (
         "geometry_msgs/TransformStamped[] transforms\n"
         + _deps(("geometry_msgs/TransformStamped", TRANSFORM_STAMPED),

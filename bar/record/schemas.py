@@ -1,6 +1,7 @@
 """JSON schemas and encoders for recording bar's messages in MCAP, readable by Foxglove.
 
-Times are ``{"sec", "nsec"}`` objects, as Foxglove expects of JSON-encoded messages.
+Times are ``{"sec", "nsec"}`` objects, as Foxglove expects of JSON-encoded messages: stack
+seconds, plus ``epoch_ns`` when a recording or the live view puts them on the real epoch.
 """
 
 from __future__ import annotations
@@ -65,9 +66,9 @@ SCHEMA_OF: dict[type, str] = {
 }
 
 
-def stamp(t: float) -> dict[str, int]:
-    """Seconds → ``{"sec", "nsec"}``."""
-    ns = round(t * 1e9)
+def stamp(t: float, epoch_ns: int = 0) -> dict[str, int]:
+    """Seconds (plus ``epoch_ns`` nanoseconds) → ``{"sec", "nsec"}``."""
+    ns = max(0, epoch_ns + round(t * 1e9))
     return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
 
 
@@ -79,9 +80,9 @@ def _list(values: Any) -> list[float | None]:
     return [_num(float(v)) for v in values]
 
 
-def to_json(msg: Any) -> dict[str, Any]:
+def to_json(msg: Any, epoch_ns: int = 0) -> dict[str, Any]:
     """The JSON form of a bar message (non-finite numbers become null)."""
-    out: dict[str, Any] = {"header": {"stamp": stamp(msg.header.stamp),
+    out: dict[str, Any] = {"header": {"stamp": stamp(msg.header.stamp, epoch_ns),
                                       "frame_id": msg.header.frame_id}}
     if isinstance(msg, JointState):
         out.update(name=list(msg.name), position=_list(msg.position),
@@ -113,6 +114,11 @@ def to_json(msg: Any) -> dict[str, Any]:
     return out
 
 
-def encode(msg: Any) -> bytes:
+def encode(msg: Any, epoch_ns: int = 0) -> bytes:
     """JSON bytes of a message."""
-    return json.dumps(to_json(msg), separators=(",", ":")).encode()
+    return dumps(to_json(msg, epoch_ns))
+
+
+def dumps(message: dict[str, Any]) -> bytes:
+    """JSON bytes of a message's JSON form."""
+    return json.dumps(message, separators=(",", ":")).encode()

@@ -33,9 +33,8 @@ def _string_constants(path: Path) -> list[tuple[int, str]]:
 
 
 def test_no_module_but_topics_spells_a_topic_or_service_name() -> None:
-    names = {t.name for t in topics.TOPICS} | {topics.JOINT_COMMANDS.name,
-                                               topics.MODE_TRIGGER_PREFIX,
-                                               topics.CONTROLLER_MANAGER_NAMESPACE}
+    names = {t.name for t in (*topics.TOPICS, *topics.RECORDING_ONLY)} | {
+        topics.MODE_TRIGGER_PREFIX, topics.CONTROLLER_MANAGER_NAMESPACE}
     found = [f"{path.relative_to(ROOT)}:{line}: {text!r}"
              for path in sorted(BAR.rglob("*.py")) if path != BAR / "topics.py"
              for line, text in _string_constants(path) if text in names]
