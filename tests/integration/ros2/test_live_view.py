@@ -16,7 +16,7 @@ import pytest
 
 pytest.importorskip("foxglove", reason="needs the live extra: pip install 'bar[live]'")
 pytest.importorskip("mcap_ros2", reason="ROS 2 channels need the ros2 extra: 'bar[ros2]'")
-sync_client = pytest.importorskip("websockets.sync.client")
+pytest.importorskip("websockets.sync.client")
 
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from loopback import free_port
@@ -24,6 +24,8 @@ from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
 
 from bar.config import load_config
+
+sync_client = pytest.importorskip("websockets.sync.client")
 
 ROOT = Path(__file__).resolve().parents[3]
 BAR = [sys.executable, "-m", "bar.cli.main"]
