@@ -97,7 +97,8 @@ def test_the_recording_reads_back_with_every_topic_and_plots(tmp_path: Path) -> 
     assert result.returncode == 0, result.stderr
     data = read_recording(mcap)
     assert set(TOPICS) <= set(data), set(TOPICS) - set(data)
-    states = [m["state"] for _, m in data["/control_mode"]]
+    # /control_mode is a ROS 2 String of the mode's JSON ("mode"); bar's JSON says "state".
+    states = [m.get("mode", m.get("state")) for _, m in data["/control_mode"]]
     assert states[0] == "zero_torque" and "locomotion" in states
     js = data["/lite/joint_states"]
     assert len(js[0][1]["position"]) == 23 and js[-1][0] > 9.0
