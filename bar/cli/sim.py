@@ -237,7 +237,7 @@ def _run(args: argparse.Namespace, script: list[ScriptEvent], loop: ControlLoop,
     if recorder is not None and args.record:
         for note in recorder.notes:
             err.say(f"bar sim: note: {note}")
-    if args.record_ros2 and not args.quiet:
+    if args.record_ros2:
         err.say("bar sim: note: --record-ros2 is deprecated; --record writes ROS 2 types")
     hardware = loop.stack.hardware
 

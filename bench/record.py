@@ -1,0 +1,88 @@
+"""What ``--record`` costs the control thread: bar_lite in MuJoCo, ticks with and without it.
+
+Three ways, interleaved repeat by repeat in the same run, the same simulated seconds each:
+no recording (the baseline); ``bar sim``'s recorder (``background=False``: encodes CDR,
+JSON and the /tf bodies in the control thread); ``bar run``'s (``background=True``: the
+control thread takes copies, a writer thread encodes and writes). Measured: the control
+thread's wall time per tick, mean and p99 (``loop.tick()`` alone; in the background case
+the writer thread runs beside it, as it does in ``bar run``, and competes for the GIL).
+The recording's scene is built once before timing and not counted.
+Aim: ``bar run``'s way costs the control thread at most 1.5× the baseline (mean tick).
+
+    python bench/record.py [--seconds 2] [--repeats 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from bar.record import McapRecorder
+from bar.runtime import ControlLoop, build_stack
+from bar.validation import validate_path
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / "configs/bar_lite.yaml"
+AIM = 1.5
+
+
+def tick_times(sim_seconds: float, mode: str, out: Path) -> np.ndarray:
+    """Seconds per tick of the control thread, recording ``mode`` (none/inline/background)."""
+    report = validate_path(CONFIG)
+    assert report.loaded is not None and report.chart is not None, report.problems
+    stack = build_stack(report.loaded, chart=report.chart)
+    loop = ControlLoop(stack)
+    loop.start()
+    recorder = None
+    if mode != "none":
+        recorder = McapRecorder(out, loop, background=mode == "background")
+    mm = stack.mode_manager
+    assert mm.trigger("damp").success and mm.trigger("load").success
+    ticks = round(sim_seconds * stack.update_rate)
+    times = np.empty(ticks)
+    for i in range(ticks):
+        t0 = time.perf_counter()
+        loop.tick()
+        times[i] = time.perf_counter() - t0
+    if recorder is not None:
+        recorder.close()
+        assert not recorder.error and recorder.messages > 0, recorder.error
+        if recorder.dropped:
+            print(f"  ({mode}: {recorder.dropped} items dropped)")
+    loop.stop()
+    return times
+
+
+def main() -> None:
+    """Run and print both sides, the ratio, and whether the aim is met."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=2.0)
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    results: dict[str, list[np.ndarray]] = {"none": [], "inline": [], "background": []}
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(args.repeats):
+            for mode in results:
+                results[mode].append(tick_times(args.seconds, mode, Path(tmp) / f"{r}.mcap"))
+    print(f"bar_lite, {args.seconds:g} s simulated x {args.repeats}, load average "
+          f"{os.getloadavg()[0]:.2f}")
+    means = {}
+    for mode, runs in results.items():
+        means[mode] = statistics.median(float(t.mean()) for t in runs)
+        p99 = statistics.median(float(np.percentile(t, 99)) for t in runs)
+        print(f"  {mode:<10}  mean tick {means[mode] * 1e6:8.1f} us   p99 {p99 * 1e6:8.1f} us")
+    for mode in ("inline", "background"):
+        print(f"  {mode} / none: {means[mode] / means['none']:.2f}x")
+    ratio = means["background"] / means["none"]
+    print(f"aim: bar run's recording at most {AIM:g}x the baseline: "
+          f"{'met' if ratio <= AIM else 'NOT met'} ({ratio:.2f}x)")
+
+
+if __name__ == "__main__":
+    main()
