@@ -44,33 +44,38 @@ class BodyFrames:
 
     def transforms(self, poses: tuple[np.ndarray, np.ndarray], bodies: list[int],
                    ns: int) -> dict[str, Any]:
-        """A tf2_msgs/TFMessage dict: ``bodies`` in their parents, stamped ``ns``."""
+        """A tf2_msgs/TFMessage dict: ``bodies`` in their parents, stamped ``ns``.
+
+        Computed for all ``bodies`` at once (numpy over arrays, not per body): this runs at
+        the recording's rate.
+        """
         xpos, xquat = poses
+        child = np.asarray(bodies, dtype=int)
+        parent = np.asarray([self.parents[b] for b in bodies], dtype=int)
+        qp = xquat[parent]
+        w, x, y, z = qp.T
+        # R_parentᵀ (x_body - x_parent), with R from the parent's unit quaternion.
+        rot = np.stack([
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+        ], -2)
+        translation = np.einsum("nji,nj->ni", rot, xpos[child] - xpos[parent]).tolist()
+        rotation = _quat_mul(qp * np.array([1.0, -1.0, -1.0, -1.0]), xquat[child]).tolist()
         stamp = ros_stamp(ns)
-        out = []
-        for b in bodies:
-            p = self.parents[b]
-            w, x, y, z = xquat[p]
-            r = _rotation(w, x, y, z)
-            tx, ty, tz = r.T @ (xpos[b] - xpos[p])
-            qw, qx, qy, qz = _quat_mul((w, -x, -y, -z), xquat[b])
-            out.append({"header": {"stamp": stamp, "frame_id": self.names[p]},
-                        "child_frame_id": self.names[b],
-                        "transform": {"translation": {"x": float(tx), "y": float(ty),
-                                                      "z": float(tz)},
-                                      "rotation": {"x": qx, "y": qy, "z": qz, "w": qw}}})
-        return {"transforms": out}
+        return {"transforms": [
+            {"header": {"stamp": stamp, "frame_id": self.names[p]},
+             "child_frame_id": self.names[b],
+             "transform": {"translation": {"x": tx, "y": ty, "z": tz},
+                           "rotation": {"x": qx, "y": qy, "z": qz, "w": qw}}}
+            for b, p, (tx, ty, tz), (qw, qx, qy, qz)
+            in zip(bodies, parent.tolist(), translation, rotation, strict=True)]}
 
 
-def _rotation(w: float, x: float, y: float, z: float) -> np.ndarray:
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-
-
-def _quat_mul(a: Any, b: Any) -> tuple[float, float, float, float]:
-    aw, ax, ay, az = (float(v) for v in a)
-    bw, bx, by, bz = (float(v) for v in b)
-    return (aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw)
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise Hamilton products of (w, x, y, z) quaternions."""
+    aw, ax, ay, az = a.T
+    bw, bx, by, bz = b.T
+    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw],
+                    -1)

@@ -12,6 +12,7 @@ topic                        written as                                  when
 /diagnostics                 diagnostic_msgs/msg/DiagnosticArray         every message
 /piano/key_states, …/goal    sensor_msgs/msg/JointState                  every message
 /tf                          tf2_msgs/msg/TFMessage: every moving body   ≤ ``tf_rate_hz``
+                                                                         (default: rate_hz)
 /tf_static                   tf2_msgs/msg/TFMessage: every fixed body    once
 /robot_scene                 foxglove.SceneUpdate (protobuf)             once, at start
 /lite/joint_commands         bar_msgs/MITCommand (jsonschema, json)      ≤ ``rate_hz``
@@ -111,7 +112,7 @@ class McapRecorder:
     """Taps the bus and the loop; write with :meth:`close`."""
 
     def __init__(self, path: str | Path, loop: ControlLoop, rate_hz: float = 100.0,
-                 tf_rate_hz: float = 50.0, background: bool = False) -> None:
+                 tf_rate_hz: float | None = None, background: bool = False) -> None:
         self.path = Path(path)
         self.loop = loop
         stack = loop.stack
@@ -133,7 +134,7 @@ class McapRecorder:
         self._closed = False
         self._lock = threading.Lock()
         self._every = 1.0 / rate_hz
-        self._tf_every = 1.0 / tf_rate_hz
+        self._tf_every = 1.0 / (tf_rate_hz or rate_hz)  # the bodies at each recorded step
         self._next: dict[str, float] = {}
         self._channels: dict[str, int] = {}
         self._schema_ids: dict[str, int] = {}
