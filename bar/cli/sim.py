@@ -32,6 +32,7 @@ from bar.record.live import LiveServer
 from bar.record.ros2_recorder import Ros2McapRecorder
 from bar.ros2.bridge import start_ros2
 from bar.runtime import ControlLoop, build_stack
+from bar.runtime.lockstep import WAIT_S
 from bar.runtime.piano_session import piano_script
 from bar.runtime.remote_runner import MODES as RUNNER_MODES
 from bar.runtime.remote_runner import RemoteRunner, start_remote_runner
@@ -63,6 +64,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
                    help="the policy runner for START_REMOTE: a second process over Zenoh "
                         "(process), inside bar sim (inprocess), or none; auto = process when "
                         "the script starts remote, else none")
+    p.add_argument("--runner-timeout", type=positive_seconds, default=WAIT_S, metavar="S",
+                   help="wall seconds the lockstep waits for one answer of a runner process "
+                        f"before the run ends with an error (default {WAIT_S:g})")
     p.add_argument("--realtime", action="store_true", help="pace the run to the wall clock")
     p.add_argument("--viewer", action="store_true", help="show MuJoCo's viewer")
     p.add_argument("--record", metavar="FILE.mcap", help="record topics to MCAP")
@@ -150,8 +154,8 @@ def format_summary(summary: SessionSummary) -> str:
         if "lockstep" in remote:
             ls = remote["lockstep"]
             lines.append(f"  lockstep: waited {ls['waits']}× for the runner "
-                         f"({ls['wall_waiting_s']:.3f} s of wall time), {ls['timeouts']} "
-                         "timeouts")
+                         f"({ls['wall_waiting_s']:.3f} s of wall time), sent the state again "
+                         f"{ls.get('resends', 0)}×, {ls['timeouts']} timeouts")
     if summary.base:
         lines.append(format_base(summary.base))
     piano = summary.piano
@@ -233,8 +237,9 @@ def _run(args: argparse.Namespace, script: list[ScriptEvent], loop: ControlLoop,
     ros2_recorder = Ros2McapRecorder(args.record_ros2, loop) if args.record_ros2 else None
     hardware = loop.stack.hardware
 
-    def diverged() -> str:
-        return str(getattr(hardware, "diverged", ""))
+    def diverged() -> str:  # and a runner that did not answer within --runner-timeout
+        return str(getattr(hardware, "diverged", "")) or (
+            remote_runner.error if remote_runner is not None else "")
 
     def stopped_by() -> str:
         first = STOPS.first
@@ -255,7 +260,8 @@ def _run(args: argparse.Namespace, script: list[ScriptEvent], loop: ControlLoop,
                 err.say(f"bar sim: Foxglove live view on {live.url}")
         if runner_mode != "none" or args.runner == "none":
             remote_runner = start_remote_runner(loop, args.config, runner_mode,
-                                                cancelled=STOPS.requested)
+                                                cancelled=STOPS.requested,
+                                                wait_s=args.runner_timeout)
             if remote_runner.mode != runner_mode and not args.quiet:
                 err.say(f"bar sim: {remote_runner.note}")
         bridge = remote_runner.bridge if remote_runner is not None else None

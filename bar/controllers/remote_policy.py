@@ -7,6 +7,10 @@ rejected (and counted, and reported at most once per ``REPORT_INTERVAL_S``) when
 ``joint_names`` differ from the claimed order, any array is not len(joints) long, or any
 value is not finite.
 
+A valid command that arrives while the controller is not active is counted in
+``while_inactive``, not in ``accepted``, and dropped: it is never executed (a runner that has
+not yet heard ``/control_mode`` may still be publishing).
+
 ``update()`` writes the newest command that arrived after this activation while it is
 fresh — a command that arrived before activation is never executed, so a runner that kept
 publishing while the controller was inactive cannot make the arm jump on START — at most
@@ -18,6 +22,16 @@ there is no fresh command it applies ``stale_command_policy``:
 * ``hold``: position = the last valid command's position, velocity 0, effort 0, and the
   last valid command's stiffness and damping. Before any valid command arrives in this
   activation, ``hold`` behaves as ``passive``: there is nothing to hold.
+
+Two hooks for ``bar sim``'s lockstep (:mod:`bar.runtime.lockstep`), off otherwise:
+
+* :attr:`RemotePolicyController.drop_repeats` — a command whose ``header.stamp`` is that of
+  the command received just before is a repeat (the runner answering the lockstep's resend
+  of a state it had answered): dropped and counted in ``repeats``, so it neither refreshes
+  the arrival time nor counts as accepted, and the counts are the same on any machine load;
+* :meth:`RemotePolicyController.fail` — the next ``update()`` returns ERROR, so the
+  controller manager falls back (``fallback_controllers``, a soft controller) and the mode
+  manager follows, as on any controller fault. A new activation clears it.
 """
 
 from __future__ import annotations
@@ -32,7 +46,14 @@ import numpy as np
 from numpy.typing import NDArray
 from pydantic import Field
 
-from bar.control import DAMPING, POSITION, STIFFNESS, ControllerKind, ReturnType
+from bar.control import (
+    DAMPING,
+    POSITION,
+    STIFFNESS,
+    ControllerKind,
+    LifecycleState,
+    ReturnType,
+)
 from bar.controllers.mode_controller import ModeController
 from bar.controllers.params import ControllerParams
 from bar.msgs import MITCommand
@@ -79,10 +100,18 @@ class RemotePolicyController(ModeController):
         self._received = 0
         self._accept_after = 0
         self.accepted = 0
+        self.while_inactive = 0
+        """Valid commands that arrived while the controller was not active (dropped)."""
         self.rejected = 0
         self.rejections: Counter[str] = Counter()
         self.stale_events = 0
         """How many times the command went from fresh to stale."""
+        self.drop_repeats = False
+        """Drop a command stamped as the one received just before (see the module docstring)."""
+        self.repeats = 0
+        self._last_stamp = math.nan
+        self.failure = ""
+        """Why :meth:`fail` was called; update() returns ERROR while it is set."""
         self._last_report = -math.inf
         self._unreported = 0
         self._last_valid = np.zeros((n, 5))
@@ -102,9 +131,18 @@ class RemotePolicyController(ModeController):
     def on_command(self, msg: MITCommand) -> None:
         """Check ``msg``, stamp its arrival, and hand it to the control loop."""
         arrival = self.context.now()
+        if self.drop_repeats:
+            stamp = getattr(getattr(msg, "header", None), "stamp", math.nan)
+            if stamp == self._last_stamp:  # never for NaN: NaN is no stamp
+                self.repeats += 1
+                return
+            self._last_stamp = stamp
         reason = self._check(msg)
         if reason:
             self._reject(reason)
+            return
+        if self.lifecycle_state is not LifecycleState.ACTIVE:
+            self.while_inactive += 1
             return
         table = np.empty((len(self._joint_names), 5))
         for column, field in enumerate(_FIELDS):
@@ -147,8 +185,13 @@ class RemotePolicyController(ModeController):
             self._last_report = now
             self._unreported = 0
 
+    def fail(self, reason: str) -> None:
+        """Make the next ``update()`` fail (any thread): the manager falls back to soft."""
+        self.failure = reason
+
     # -- real-time side ------------------------------------------------------
     def on_activate(self) -> ReturnType:
+        self.failure = ""
         self._have_valid = False
         self._fresh = False
         # A command that arrived before this activation was meant for another moment (the
@@ -157,6 +200,8 @@ class RemotePolicyController(ModeController):
         return ReturnType.OK
 
     def update(self, time: float, period: float) -> ReturnType:
+        if self.failure:
+            return ReturnType.ERROR
         entry = self.buffer.read()
         if (
             entry is not None

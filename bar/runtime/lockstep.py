@@ -20,15 +20,30 @@ controllers run (the broadcaster publishes the joint state), and Zenoh delivers 
 messages in order, so the runner has heard the announcement before that step's joint
 state. The steps before are idle for the runner in every run alike.
 
-It never waits for a runner that is not there: not while the
-runner's Zenoh liveliness token is absent (a killed runner's disappears when its
-connection drops; the token is checked every 50 ms during a wait too), and after a wait
-of ``wait_s`` without an answer it stops waiting until the runner answers again (logged as
-a warning; docs/performance.md says why this is not yet an error).
-The ``cancelled`` (bar sim: a signal came) ends a wait within 50 ms. The
-staleness rules are untouched: they run on the control clock in the controller, so a
-runner that dies mid-run leaves the robot in the stale policy within
-``stale_command_timeout_ms`` plus a tick of *simulated* time.
+**Resend.** The bridge puts with congestion control DROP, so on a loaded machine a joint
+state or its answer can be lost, and waiting longer would not bring it. After ``resend_s``
+without an answer the lockstep calls ``resend`` (bar sim: the bridge puts the last IMU,
+``/control_mode`` and joint state again, the same messages with the same stamps), then
+again after twice as long, and so on (at most every :data:`RESEND_MAX_S`). The runner
+answers a repeated state of the step it answered last with its cached answer (it never
+runs the policy twice for one step) and the controller drops that repeat when it already
+has it, so a resend changes nothing but the wall time: the same commands arrive at the
+same control ticks on an idle or a loaded machine.
+
+**The bound.** A wait longer than ``wait_s`` (default :data:`WAIT_S`, 30 s of wall time;
+``bar sim --runner-timeout``) is an error: logged as one, kept in :attr:`RemoteLockstep.error`
+(``bar sim`` ends the run there with it and exits non-zero), and the RemotePolicyController
+is failed (:meth:`~bar.controllers.remote_policy.RemotePolicyController.fail`) so the
+controller manager falls back to its soft fallback controller and the mode manager follows,
+as on any controller fault. The lockstep does not wait again after that.
+
+It never waits for a runner that is not there: not while the runner's Zenoh liveliness
+token is absent (a killed runner's disappears when its connection drops; the token is
+checked every 50 ms during a wait too); such a step counts in ``skipped_not_alive`` and the
+staleness rules take over (they run on the control clock in the controller, so a runner
+that dies mid-run leaves the robot in the stale policy within ``stale_command_timeout_ms``
+plus a tick of *simulated* time). ``cancelled`` (bar sim: a signal came) ends a wait within
+50 ms.
 """
 
 from __future__ import annotations
@@ -42,6 +57,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from bar.control import LifecycleState
+from bar.controllers.remote_policy import RemotePolicyController
 from bar.policy.checks import policy_step
 from bar.runtime.stack import Stack
 from bar.topics import CONTROL_MODE, CONTROLLER_COMMAND
@@ -49,8 +65,12 @@ from bar.transport import reliable
 
 log = logging.getLogger(__name__)
 CANCEL_POLL_S = 0.05
-WAIT_S = 1.0
-"""Wall seconds a live runner may take to answer one policy step before it is given up on."""
+WAIT_S = 30.0
+"""Wall seconds a live runner may take to answer one policy step; longer is an error."""
+RESEND_S = 0.02
+"""Wall seconds without an answer before the first resend (then doubling)."""
+RESEND_MAX_S = 0.5
+"""The longest interval between two resends of one wait."""
 
 
 @dataclass
@@ -60,6 +80,11 @@ class LockstepStats:
     waits: int = 0
     wall_waiting_s: float = 0.0
     timeouts: int = 0
+    """Waits that exceeded the bound (an error: at most 1)."""
+    resends: int = 0
+    """Times the last state was sent again during a wait."""
+    resent_waits: int = 0
+    """Waits that needed at least one resend."""
     skipped_not_alive: int = 0
     skipped_not_announced: int = 0
     """Steps before the runner could know its controller is active (it idles on them)."""
@@ -71,7 +96,9 @@ class LockstepStats:
         """JSON-ready. ``mean_wait_ms``: the per-policy-step round trip the sim waited."""
         mean = self.wall_waiting_s / self.waits if self.waits else 0.0
         return {"waits": self.waits, "wall_waiting_s": round(self.wall_waiting_s, 6),
-                "timeouts": self.timeouts, "skipped_not_alive": self.skipped_not_alive,
+                "timeouts": self.timeouts, "resends": self.resends,
+                "resent_waits": self.resent_waits,
+                "skipped_not_alive": self.skipped_not_alive,
                 "skipped_not_announced": self.skipped_not_announced,
                 "answered_before_wait": self.answered_before_wait,
                 "mean_wait_ms": round(mean * 1e3, 3),
@@ -83,18 +110,25 @@ class RemoteLockstep:
 
     def __init__(self, stack: Stack, controller: str, policy_dt: float,
                  alive: Callable[[], bool], wait_s: float = WAIT_S,
-                 cancelled: Callable[[], bool] | None = None) -> None:
+                 cancelled: Callable[[], bool] | None = None,
+                 resend: Callable[[], object] | None = None,
+                 resend_s: float = RESEND_S) -> None:
         self.controller = stack.manager.controller(controller)
         self.cancelled = cancelled or (lambda: False)
         self.policy_dt = policy_dt
         self.alive = alive
         self.wait_s = wait_s
+        self.resend = resend
+        self.resend_s = resend_s
         self.stats = LockstepStats()
+        self.error = ""
+        """Why the run must end (a wait exceeded the bound); empty while all is well."""
         self._latest = -math.inf
         self._cond = threading.Condition()
         self._last_grid: int | None = None
         self._name = controller
-        self._lost = False
+        if isinstance(self.controller, RemotePolicyController):
+            self.controller.drop_repeats = True  # a resend may bring an answer twice
         command = CONTROLLER_COMMAND.of(controller)
         self._sub = stack.bus.subscribe(command.name, self._on_command, command.qos)
         self._announced = False  # the last /control_mode said our controller is active
@@ -110,7 +144,6 @@ class RemoteLockstep:
         with self._cond:
             if stamp > self._latest:
                 self._latest = stamp
-                self._lost = False
             self._cond.notify_all()
 
     def close(self) -> None:
@@ -119,7 +152,7 @@ class RemoteLockstep:
         self._mode_sub.close()
 
     def __call__(self, t: float) -> None:
-        if self.controller.lifecycle_state is not LifecycleState.ACTIVE:
+        if self.controller.lifecycle_state is not LifecycleState.ACTIVE or self.error:
             self._last_grid = None
             return
         grid = policy_step(t, self.policy_dt)  # the runner's own rule: same ticks
@@ -132,35 +165,55 @@ class RemoteLockstep:
         if not self.alive():
             self.stats.skipped_not_alive += 1
             return
+        if self._latest >= t - 1e-9:  # a float read; the answer cannot be taken back
+            self.stats.answered_before_wait += 1
+            return
+        self._wait(t)
+
+    def _answered(self, t: float, timeout: float) -> bool:
         with self._cond:
-            if self._lost:
-                return
-            if self._latest >= t - 1e-9:
-                self.stats.answered_before_wait += 1
-                return
-            self.stats.waits += 1
-            start = time.perf_counter()
-            deadline = start + self.wait_s
-            answered = gone = False
-            while not self.cancelled():  # in slices, so that a stop is not held up
-                left = deadline - time.perf_counter()
-                if left <= 0:
-                    break
-                if self._cond.wait_for(lambda: self._latest >= t - 1e-9,
-                                       timeout=min(left, CANCEL_POLL_S)):
-                    answered = True
-                    break
-                if not self.alive():  # killed mid-wait: the staleness rules take over
-                    gone = True
-                    break
-            waited = time.perf_counter() - start
-            self.stats.wall_waiting_s += waited
-            self.stats.longest_wait_s = max(self.stats.longest_wait_s, waited)
-        if gone:
-            self.stats.skipped_not_alive += 1
-        elif not answered and not self.cancelled():
-            self.stats.timeouts += 1
-            self._lost = True
-            log.warning("the policy runner did not answer the joint state of t = %.3f s "
-                        "within %.1f s of wall time; not waiting for it until it answers "
-                        "again", t, self.wait_s)
+            return self._cond.wait_for(lambda: self._latest >= t - 1e-9, timeout=timeout)
+
+    def _wait(self, t: float) -> None:
+        stats = self.stats
+        stats.waits += 1
+        start = time.perf_counter()
+        deadline = start + self.wait_s
+        interval = self.resend_s
+        next_resend = start + interval
+        resends = 0
+        outcome = "cancelled"
+        while not self.cancelled():  # in slices, so that a stop is not held up
+            now = time.perf_counter()
+            if now >= deadline:
+                outcome = "timeout"
+                break
+            if self._answered(t, min(deadline, next_resend, now + CANCEL_POLL_S) - now):
+                outcome = "answered"
+                break
+            if not self.alive():  # killed mid-wait: the staleness rules take over
+                outcome = "gone"
+                break
+            now = time.perf_counter()
+            if self.resend is not None and now >= next_resend:
+                # Outside the lock: the answer's callback must be able to take it meanwhile.
+                self.resend()
+                resends += 1
+                interval = min(2 * interval, RESEND_MAX_S)
+                next_resend = now + interval
+        waited = time.perf_counter() - start
+        stats.wall_waiting_s += waited
+        stats.longest_wait_s = max(stats.longest_wait_s, waited)
+        stats.resends += resends
+        stats.resent_waits += resends > 0
+        if outcome == "gone":
+            stats.skipped_not_alive += 1
+        elif outcome == "timeout":
+            stats.timeouts += 1
+            self.error = (f"the policy runner did not answer the joint state of t = {t:.3f} s "
+                          f"within {self.wait_s:g} s of wall time (sent again {resends} "
+                          f"times); {self._name} falls back to a soft controller (raise the "
+                          "bound with bar sim --runner-timeout on a very slow machine)")
+            log.error("%s", self.error)
+            if isinstance(self.controller, RemotePolicyController):
+                self.controller.fail(self.error)

@@ -5,8 +5,11 @@
 * **process** (the default): open the stack's Zenoh bridge (``transport:``), start
   ``bar policy run CONFIG --connect <the bridge's endpoint>`` as a second process, wait for
   its liveliness token, and keep simulation and runner in lockstep
-  (:class:`~bar.runtime.lockstep.RemoteLockstep`). At the end the runner gets SIGTERM
-  (SIGKILL after 5 s). The runner is never left behind: it is started with
+  (:class:`~bar.runtime.lockstep.RemoteLockstep`; a late answer makes the bridge resend
+  the runner's inputs — IMU, ``/control_mode``, joint state — and an answer later than
+  ``wait_s`` is an error, :attr:`RemoteRunner.error`, that bar sim ends the run on).
+  At the end the runner gets SIGTERM (SIGKILL after 5 s). The runner is never left
+  behind: it is started with
   ``BAR_PARENT_PID`` (:func:`bar.cli.stops.die_with_parent`), so it gets SIGTERM as soon as
   bar sim is gone, even killed with SIGKILL. ``cancelled`` (bar sim: a signal came) ends
   the wait for the runner to come up within 0.1 s.
@@ -35,7 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from bar.errors import BarError
-from bar.runtime.lockstep import RemoteLockstep
+from bar.runtime.lockstep import WAIT_S, RemoteLockstep
 from bar.runtime.loop import ControlLoop
 
 log = logging.getLogger(__name__)
@@ -76,6 +79,11 @@ class RemoteRunner:
             self.bridge.close()
             self.bridge = None
 
+    @property
+    def error(self) -> str:
+        """Why the run must end (the runner did not answer within the bound), or ''."""
+        return self.lockstep.error if self.lockstep is not None else ""
+
     def runner_log(self) -> str:
         """What the runner process printed (stdout and stderr)."""
         if self.log_path is None or not self.log_path.is_file():
@@ -96,6 +104,8 @@ class RemoteRunner:
         out["commands_accepted"] = getattr(ctrl, "accepted", 0)
         out["commands_rejected"] = getattr(ctrl, "rejected", 0)
         out["stale_events"] = getattr(ctrl, "stale_events", 0)
+        out["commands_while_inactive"] = getattr(ctrl, "while_inactive", 0)
+        out["repeats_dropped"] = getattr(ctrl, "repeats", 0)
         if self.lockstep is not None:
             out["lockstep"] = self.lockstep.stats.as_dict()
         if self.runner is not None:
@@ -120,13 +130,15 @@ def _tail(text: str, lines: int = 6) -> str:
 
 def start_remote_runner(loop: ControlLoop, config: str | Path, mode: str = "process",
                         start_timeout: float = START_TIMEOUT_S,
-                        cancelled: Callable[[], bool] | None = None) -> RemoteRunner:
+                        cancelled: Callable[[], bool] | None = None,
+                        wait_s: float = WAIT_S) -> RemoteRunner:
     """Start the runner ``mode`` asks for, falling back as the module docstring says.
 
+    ``wait_s`` bounds the lockstep's wait for one answer (wall seconds; longer is an error).
     When ``cancelled`` answers True while waiting for the process, the process is stopped
     and the answer is mode ``none`` with the note "cancelled".
     """
-    from bar.config.policy_runner import resolve_policy
+    from bar.config.policy_runner import resolve_policy, runner_target
     from bar.policy.engine import load_metadata
     from bar.policy.runner_spec import PolicyRunnerSpec
     from bar.runtime.runner import make_runner
@@ -143,10 +155,12 @@ def start_remote_runner(loop: ControlLoop, config: str | Path, mode: str = "proc
         policy = resolve_policy(loaded, spec, None)
         meta = load_metadata(policy).metadata
         assert meta is not None
+        target = runner_target(loaded, spec)
     except BarError as exc:
         return RemoteRunner("none", f"no policy runner: {exc}", spec.controller)
     reason = ""
     bridge = None
+    inputs = (target.imu_topic, target.control_mode_topic, target.joint_state_topic)
     if mode == "process":
         transport = loaded.config.transport
         bridge = ZenohBridge.for_stack(stack.bus, transport)
@@ -158,7 +172,7 @@ def start_remote_runner(loop: ControlLoop, config: str | Path, mode: str = "proc
         if bridge is not None:
             started = _start_process(loop, bridge, config, transport.peer_endpoints(),
                                      spec.controller, meta.policy_dt, start_timeout,
-                                     cancelled or (lambda: False))
+                                     cancelled or (lambda: False), wait_s, inputs)
             if isinstance(started, RemoteRunner):
                 return started
             if started == CANCELLED:
@@ -182,7 +196,8 @@ def start_remote_runner(loop: ControlLoop, config: str | Path, mode: str = "proc
 
 def _start_process(loop: ControlLoop, bridge: Any, config: str | Path, endpoints: list[str],
                    controller: str, policy_dt: float, start_timeout: float,
-                   cancelled: Callable[[], bool]) -> RemoteRunner | str:
+                   cancelled: Callable[[], bool], wait_s: float,
+                   inputs: tuple[str, ...]) -> RemoteRunner | str:
     from bar.runtime.runner import alive_name
 
     name = alive_name(controller)
@@ -216,8 +231,11 @@ def _start_process(loop: ControlLoop, bridge: Any, config: str | Path, endpoints
             if code is not None and time.monotonic() <= deadline:
                 return f"bar policy run exited with status {code}: {_tail(text)}"
             return f"bar policy run did not come up within {start_timeout:g} s: {_tail(text)}"
+    # The runner's inputs in the order the stack publishes them in a tick (IMU in the read,
+    # /control_mode in the mode manager's tick, the joint state from the broadcaster).
     lockstep = RemoteLockstep(loop.stack, controller, policy_dt, lambda: bridge.is_alive(name),
-                              cancelled=cancelled)
+                              wait_s=wait_s, cancelled=cancelled,
+                              resend=lambda: bridge.resend(inputs))
     loop.after_write.append(lockstep)
     runner = RemoteRunner("process", f"second process over Zenoh at {', '.join(endpoints)}",
                           controller, ", ".join(endpoints), process, bridge, None, lockstep,

@@ -21,7 +21,10 @@ One :class:`ZenohBridge` per process, around that process's :class:`~bar.transpo
   and replies; Zenoh's threads never wait on the control loop;
 * **liveliness**: :meth:`ZenohBridge.declare_alive` declares a Zenoh liveliness token
   (the policy runner does), and :meth:`ZenohBridge.watch_alive` tracks such tokens — a
-  killed process's token disappears as soon as its connection drops.
+  killed process's token disappears as soon as its connection drops;
+* **resend**: :meth:`ZenohBridge.resend` puts the last payload sent on each of some publish
+  topics again, to Zenoh only (no bus subscriber sees it twice). ``bar sim``'s lockstep
+  uses it when an answer is late: a put with congestion control DROP may have been lost.
 
 A topic crosses in one direction only, so nothing echoes. Every session is opened with
 multicast scouting and gossip off: it talks only to the endpoints it is given, and with
@@ -158,6 +161,10 @@ class ZenohBridge:
         self.rejected: dict[str, Counter[str]] = {t: Counter() for t in self.subscribe_topics}
         """Inbound samples dropped: topic → reason (:data:`REJECT_REASONS`) → count."""
         self.send_errors: Counter[str] = Counter()
+        self.resent: Counter[str] = Counter()
+        """Payloads put again by :meth:`resend`, per topic (not in :attr:`sent`)."""
+        self._last_sent: dict[str, bytes] = {}
+        self._zpubs: dict[str, Any] = {}
         self.session: Any = None
         self._subs: list[Subscription[Any]] = []
         self._zenoh_objects: list[Any] = []
@@ -189,6 +196,7 @@ class ZenohBridge:
             "received": dict(self.received),
             "rejected": {t: dict(c) for t, c in self.rejected.items() if c},
             "send_errors": dict(self.send_errors),
+            "resent": dict(self.resent),
         }
 
     # ---------------------------------------------------------------- lifecycle
@@ -220,6 +228,7 @@ class ZenohBridge:
                 topic_key(self.prefix, topic),
                 congestion_control=zenoh.CongestionControl.DROP, express=True)
             self._zenoh_objects.append(zpub)
+            self._zpubs[topic] = zpub
             self._subs.append(self.bus.subscribe(topic, self._outbound(topic, zpub), reliable()))
         if self.service_names:
             self._worker = threading.Thread(target=self._serve, name="bar-zenoh-services",
@@ -251,6 +260,7 @@ class ZenohBridge:
             self._worker.join(timeout=SERVICE_TIMEOUT_S)
             self._worker = None
         self._zenoh_objects = []
+        self._zpubs = {}
         if self.session is not None:
             try:
                 self.session.close()
@@ -269,18 +279,45 @@ class ZenohBridge:
     def _outbound(self, topic: str, zpub: Any) -> Callable[[Any], None]:
         sent = self.sent
         errors = self.send_errors
+        last = self._last_sent
 
         def send(message: Any) -> None:
             try:
-                zpub.put(encode(message))
+                data = encode(message)
+                zpub.put(data)
             except Exception as exc:  # never let the bridge reach the publisher
                 errors[topic] += 1
                 if errors[topic] == 1:
                     log.warning("cannot send %s to Zenoh: %s", topic, exc)
                 return
+            last[topic] = data  # kept for resend(): the bytes, no copy of the message
             sent[topic] += 1
 
         return send
+
+    def resend(self, topics: Iterable[str]) -> int:
+        """Put the last payload sent on each of ``topics`` again, in that order; how many.
+
+        Only to Zenoh: the bus's own subscribers (a recorder, say) do not see it twice.
+        Call it from the thread that publishes those topics (the control thread, for the
+        stack), so that no newer message is sent in between. A topic not published or not
+        sent yet is skipped.
+        """
+        done = 0
+        for topic in topics:
+            data = self._last_sent.get(topic)
+            zpub = self._zpubs.get(topic)
+            if data is None or zpub is None:
+                continue
+            try:
+                zpub.put(data)
+            except Exception as exc:  # as send(): never reach the caller
+                self.send_errors[topic] += 1
+                log.warning("cannot resend %s to Zenoh: %s", topic, exc)
+                continue
+            self.resent[topic] += 1
+            done += 1
+        return done
 
     def _inbound(self, topic: str, publish: Callable[[Any], None]) -> Callable[[Any], None]:
         received = self.received

@@ -24,6 +24,13 @@ at or before that state's, the step is taken after all. Zenoh may deliver the tw
 in either order; the stack published the announcement first, so the runner answers the
 same steps whatever the order (``bar sim``'s lockstep waits for exactly those).
 
+**A repeated state.** ``bar sim``'s lockstep re-sends the joint state of a step whose
+answer is late (a message may have been lost). A state whose stamp is that of the step
+last answered gets the cached answer again — the policy never runs twice for one step, so
+the answer is the very same command (the RemotePolicyController drops the repeat when it
+already has it). A repeated state of a step not taken yet (its first copy was lost) is
+just that step.
+
 **Episodes.** The episode clock (phase clock, reference motion, song) starts at the first
 step after the runner starts, after the stack's ``/control_mode`` says the runner's
 controller became active, and after the joint-state stamps go backwards (the stack
@@ -78,13 +85,16 @@ class RunnerStats:
     episodes: int = 0
     idle_steps: int = 0
     """Policy steps skipped because the stack said our controller was inactive."""
+    repeats: int = 0
+    """Cached answers published again for a repeated joint state (bar sim's resend)."""
     skipped: Counter[str] = field(default_factory=Counter)
     """Joint states not acted on, by reason."""
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready."""
         return {"steps": self.steps, "published": self.published, "episodes": self.episodes,
-                "idle_steps": self.idle_steps, "skipped": dict(self.skipped)}
+                "idle_steps": self.idle_steps, "repeats": self.repeats,
+                "skipped": dict(self.skipped)}
 
 
 def alive_name(controller: str) -> str:
@@ -134,6 +144,8 @@ class PolicyRunner(RunnerInterface):
         """Whether the stack says our controller is active; None until /control_mode is heard."""
         self._idle: JointState | None = None
         """The joint state of the last step idled on (inactive), until a step is taken."""
+        self._answer: MITCommand | None = None
+        """The last command published, kept for a repeated state of its step."""
         self._zeros = np.zeros(len(self.joints))
         self._last_report: dict[str, float] = {}
         self.imu: RealtimeBuffer[Imu] = RealtimeBuffer()
@@ -202,6 +214,10 @@ class PolicyRunner(RunnerInterface):
         self._last_stamp = stamp
         grid = policy_step(stamp, self.policy_dt)
         if grid == self._last_grid:
+            answer = self._answer
+            if answer is not None and answer.header.stamp == stamp and self._active is not False:
+                self._pub.publish(answer)  # the state of the step answered, sent again
+                self.stats.repeats += 1
             return
         if msg.name != self._names and not self._map_names(msg.name):
             return
@@ -246,11 +262,13 @@ class PolicyRunner(RunnerInterface):
         if target is None:
             self._skip("the policy returned a non-finite action; not published")
             return
-        self._pub.publish(MITCommand(
+        answer = MITCommand(
             Header(stamp, self.target.controller), list(self.joints), target.copy(),
             self._zeros.copy(), self._zeros.copy(), engine.target_stiffness.copy(),
             engine.target_damping.copy(),
-        ))
+        )
+        self._answer = answer
+        self._pub.publish(answer)
         self.stats.published += 1
         self.after_step(stamp, t)
 

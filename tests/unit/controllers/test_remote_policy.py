@@ -442,4 +442,5 @@ def test_a_command_that_arrived_before_activation_is_never_executed(rig: Rig) ->
     pub.publish(command(1.0))
     rig.update_at(1.016)
     np.testing.assert_allclose(rig.commands, as_table(command(1.0)))
-    assert controller.accepted == 2 and controller.stale_events == 0
+    assert controller.accepted == 1 and controller.stale_events == 0
+    assert controller.while_inactive == 1  # counted apart, never executed
