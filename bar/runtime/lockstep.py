@@ -105,6 +105,27 @@ class LockstepStats:
                 "longest_wait_ms": round(self.longest_wait_s * 1e3, 3)}
 
 
+class PolicyStepGate:
+    """True for the first message of each policy step (by its stamp), False for the rest.
+
+    A :meth:`~bar.transport.zenoh_bridge.ZenohBridge.gate` for the runner's joint-state and
+    IMU topics: the runner steps on the first joint state of each policy step and on
+    nothing else (:func:`~bar.policy.checks.policy_step`, its own rule), so in lockstep the
+    other nine of ten 500 Hz states only cost a put, a decode and CPU in both processes.
+    """
+
+    def __init__(self, policy_dt: float) -> None:
+        self.policy_dt = policy_dt
+        self._last: int | None = None
+
+    def __call__(self, message: Any) -> bool:
+        grid = policy_step(float(message.header.stamp), self.policy_dt)
+        if grid == self._last:
+            return False
+        self._last = grid
+        return True
+
+
 class RemoteLockstep:
     """``after_write`` hook: wait for the runner's answer to each of its steps."""
 

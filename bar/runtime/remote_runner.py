@@ -38,7 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from bar.errors import BarError
-from bar.runtime.lockstep import WAIT_S, RemoteLockstep
+from bar.runtime.lockstep import WAIT_S, PolicyStepGate, RemoteLockstep
 from bar.runtime.loop import ControlLoop
 
 log = logging.getLogger(__name__)
@@ -237,6 +237,8 @@ def _start_process(loop: ControlLoop, bridge: Any, config: str | Path, endpoints
                               wait_s=wait_s, cancelled=cancelled,
                               resend=lambda: bridge.resend(inputs))
     loop.after_write.append(lockstep)
+    for topic in (inputs[0], inputs[2]):  # IMU and joint state: only the states it steps on
+        bridge.gate(topic, PolicyStepGate(policy_dt))
     runner = RemoteRunner("process", f"second process over Zenoh at {', '.join(endpoints)}",
                           controller, ", ".join(endpoints), process, bridge, None, lockstep,
                           log_path, loop)

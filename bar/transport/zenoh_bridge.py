@@ -24,7 +24,9 @@ One :class:`ZenohBridge` per process, around that process's :class:`~bar.transpo
   killed process's token disappears as soon as its connection drops;
 * **resend**: :meth:`ZenohBridge.resend` puts the last payload sent on each of some publish
   topics again, to Zenoh only (no bus subscriber sees it twice). ``bar sim``'s lockstep
-  uses it when an answer is late: a put with congestion control DROP may have been lost.
+  uses it when an answer is late: a put with congestion control DROP may have been lost;
+* **gates**: :meth:`ZenohBridge.gate` lets a publish topic's messages out only when a
+  predicate says so (``bar sim`` sends its runner process only the states it steps on).
 
 A topic crosses in one direction only, so nothing echoes. Every session is opened with
 multicast scouting and gossip off: it talks only to the endpoints it is given, and with
@@ -165,6 +167,7 @@ class ZenohBridge:
         """Payloads put again by :meth:`resend`, per topic (not in :attr:`sent`)."""
         self._last_sent: dict[str, bytes] = {}
         self._zpubs: dict[str, Any] = {}
+        self._gates: dict[str, Callable[[Any], bool]] = {}
         self.session: Any = None
         self._subs: list[Subscription[Any]] = []
         self._zenoh_objects: list[Any] = []
@@ -280,8 +283,12 @@ class ZenohBridge:
         sent = self.sent
         errors = self.send_errors
         last = self._last_sent
+        gates = self._gates
 
         def send(message: Any) -> None:
+            keep = gates.get(topic)
+            if keep is not None and not keep(message):
+                return
             try:
                 data = encode(message)
                 zpub.put(data)
@@ -294,6 +301,16 @@ class ZenohBridge:
             sent[topic] += 1
 
         return send
+
+    def gate(self, topic: str, keep: Callable[[Any], bool] | None) -> None:
+        """Send ``topic``'s messages to Zenoh only when ``keep(message)`` (None: all again).
+
+        ``keep`` runs in the publisher's thread, on every message: keep it cheap.
+        """
+        if keep is None:
+            self._gates.pop(topic, None)
+        else:
+            self._gates[topic] = keep
 
     def resend(self, topics: Iterable[str]) -> int:
         """Put the last payload sent on each of ``topics`` again, in that order; how many.

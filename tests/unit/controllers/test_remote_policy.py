@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from bar.control import DAMPING, EFFORT, POSITION, STIFFNESS, VELOCITY
+from bar.control import DAMPING, EFFORT, POSITION, STIFFNESS, VELOCITY, ReturnType
 from bar.controllers import RemotePolicyController, RemotePolicyParams, remote_policy
 from bar.msgs import Header, MITCommand
 
@@ -444,3 +444,35 @@ def test_a_command_that_arrived_before_activation_is_never_executed(rig: Rig) ->
     np.testing.assert_allclose(rig.commands, as_table(command(1.0)))
     assert controller.accepted == 1 and controller.stale_events == 0
     assert controller.while_inactive == 1  # counted apart, never executed
+
+
+def test_with_drop_repeats_a_command_stamped_as_the_last_one_is_dropped(remote: Remote) -> None:
+    controller = remote.controller
+    controller.drop_repeats = True  # bar sim's lockstep: a resend may bring an answer twice
+    remote.send_at(1.0, command(1.0, stamp=4.0))
+    remote.send_at(1.05, command(1.0, stamp=4.0))  # the runner's cached answer, again
+    assert controller.accepted == 1 and controller.repeats == 1
+    remote.update_at(1.09)
+    # The repeat did not refresh the arrival: stale 100 ms after the first copy arrived.
+    np.testing.assert_allclose(remote.update_at(1.101), passive())
+    remote.send_at(1.102, command(2.0, stamp=4.02))
+    np.testing.assert_allclose(remote.update_at(1.103), as_table(command(2.0)))
+    assert controller.accepted == 2
+
+
+def test_without_drop_repeats_an_identical_stamp_is_a_new_command(remote: Remote) -> None:
+    remote.send_at(1.0, command(1.0))
+    remote.send_at(1.05, command(1.0))  # a sender that never stamps: each one counts
+    assert remote.controller.accepted == 2 and remote.controller.repeats == 0
+    np.testing.assert_allclose(remote.update_at(1.101), as_table(command(1.0)))
+
+
+def test_a_failed_controller_returns_error_until_the_next_activation(rig: Rig) -> None:
+    remote = Remote(rig)
+    remote.send_at(1.0, command(1.0))
+    remote.controller.fail("the runner did not answer")
+    assert remote.controller.update(1.001, 0.002) is ReturnType.ERROR
+    rig.switch(deactivate=[NAME])
+    rig.switch(activate=[NAME])
+    assert remote.controller.failure == ""
+    assert remote.controller.update(1.003, 0.002) is ReturnType.OK

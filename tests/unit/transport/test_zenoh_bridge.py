@@ -141,3 +141,20 @@ def test_an_endpoint_that_cannot_be_opened_names_itself() -> None:
 def test_a_topic_cannot_cross_both_ways() -> None:
     with pytest.raises(ValueError, match="both published and subscribed"):
         ZenohBridge(Bus(), publish=["/x"], subscribe=["/x"])
+
+
+def test_resend_puts_the_last_payload_again_to_zenoh_only(
+    pair: tuple[Bus, ZenohBridge, Bus, ZenohBridge],
+) -> None:
+    stack_bus, stack, peer_bus, _peer = pair
+    remote, local = Inbox(), Inbox()
+    peer_bus.subscribe("/lite/joint_states", remote)
+    stack_bus.subscribe("/lite/joint_states", local)
+    assert stack.resend(["/lite/joint_states"]) == 0  # nothing sent yet: nothing to resend
+    stack_bus.publisher("/lite/joint_states").publish(state(0.02))
+    assert stack.resend(["/lite/joint_states", "/not/published"]) == 1
+    got = remote.wait(2)
+    assert [m.header.stamp for m in got] == [0.02, 0.02]  # type: ignore[attr-defined]
+    assert len(local.items) == 1  # the bus's own subscribers see it once
+    assert stack.sent["/lite/joint_states"] == 1
+    assert stack.counters()["resent"] == {"/lite/joint_states": 1}

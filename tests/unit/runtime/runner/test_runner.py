@@ -227,3 +227,41 @@ def test_an_announcement_stamped_after_the_idle_state_does_not_answer_it(
         ControlMode(Header(1.006), "remote", "remote_policy_controller"))
     assert out == []  # switched mid-step: the runner answers from the next step on
     runner.close()
+
+
+def test_a_repeated_state_of_the_step_answered_gets_the_cached_answer_again(
+        loaded: LoadedConfig) -> None:
+    bus = Bus()
+    out = commands(bus)
+    runner = make_runner(loaded, bus)
+    pub = bus.publisher("/lite/joint_states")
+    first = state(loaded, 0.02, np.full(len(joint_names(loaded)), 0.1))
+    pub.publish(first)
+    pub.publish(first)  # bar sim's lockstep sent it again: its answer was late
+    pub.publish(state(loaded, 0.022))  # the same step, a later state: nothing
+    assert len(out) == 2 and out[1] is out[0]  # the very same command, not a second step
+    assert runner.stats.steps == 1 and runner.stats.repeats == 1
+
+
+def test_a_repeated_state_whose_first_copy_was_lost_is_just_that_step(
+        loaded: LoadedConfig) -> None:
+    bus = Bus()
+    out = commands(bus)
+    runner = make_runner(loaded, bus)
+    pub = bus.publisher("/lite/joint_states")
+    pub.publish(state(loaded, 0.018))
+    pub.publish(state(loaded, 0.02))  # the copy that arrives; the first went missing
+    assert [round(c.header.stamp, 6) for c in out] == [0.018, 0.02]
+    assert runner.stats.steps == 2 and runner.stats.repeats == 0
+
+
+def test_a_repeated_state_while_inactive_is_not_answered(loaded: LoadedConfig) -> None:
+    bus = Bus()
+    out = commands(bus)
+    runner = make_runner(loaded, bus)
+    pub = bus.publisher("/lite/joint_states")
+    pub.publish(state(loaded, 0.02))
+    bus.publisher("/control_mode").publish(
+        ControlMode(Header(0.021), "damping", "damping_controller", 0.0, "", ""))
+    pub.publish(state(loaded, 0.02))
+    assert len(out) == 1 and runner.stats.repeats == 0
