@@ -106,16 +106,20 @@ class LockstepStats:
 
 
 class PolicyStepGate:
-    """True for the first message of each policy step (by its stamp), False for the rest.
+    """True for the first message of each policy step (by its stamp) while ``open()``.
 
     A :meth:`~bar.transport.zenoh_bridge.ZenohBridge.gate` for the runner's joint-state and
-    IMU topics: the runner steps on the first joint state of each policy step and on
-    nothing else (:func:`~bar.policy.checks.policy_step`, its own rule), so in lockstep the
-    other nine of ten 500 Hz states only cost a put, a decode and CPU in both processes.
+    IMU topics. The runner steps on the first joint state of each policy step and on
+    nothing else (:func:`~bar.policy.checks.policy_step`, its own rule), and idles unless
+    its controller is active (``open``: :attr:`RemoteLockstep.engaged`): the other states
+    would only cost a put, a decode and CPU in both processes. The step is tracked on every
+    message, open or not, so a state in the middle of a step never passes as if it were the
+    step's first.
     """
 
-    def __init__(self, policy_dt: float) -> None:
+    def __init__(self, policy_dt: float, open: Callable[[], bool] = lambda: True) -> None:
         self.policy_dt = policy_dt
+        self.open = open
         self._last: int | None = None
 
     def __call__(self, message: Any) -> bool:
@@ -123,7 +127,7 @@ class PolicyStepGate:
         if grid == self._last:
             return False
         self._last = grid
-        return True
+        return self.open()
 
 
 class RemoteLockstep:
@@ -155,6 +159,12 @@ class RemoteLockstep:
         self._announced = False  # the last /control_mode said our controller is active
         # Volatile, not CONTROL_MODE.qos: only announcements from now on count.
         self._mode_sub = stack.bus.subscribe(CONTROL_MODE.name, self._on_mode, reliable(4))
+
+    @property
+    def engaged(self) -> bool:
+        """Whether the runner may step now: its controller is active, or the stack's last
+        ``/control_mode`` still says so (the runner idles on every other state)."""
+        return self._announced or self.controller.lifecycle_state is LifecycleState.ACTIVE
 
     def _on_mode(self, msg: Any) -> None:
         # Published in the control thread: no lock needed against __call__.

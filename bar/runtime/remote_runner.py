@@ -6,7 +6,8 @@
   ``bar policy run CONFIG --connect <the bridge's endpoint>`` as a second process, wait for
   its liveliness token, and keep simulation and runner in lockstep
   (:class:`~bar.runtime.lockstep.RemoteLockstep`; a late answer makes the bridge resend
-  the runner's inputs — IMU, ``/control_mode``, joint state — and an answer later than
+  the runner's inputs — IMU, ``/control_mode``, velocity command, joint state — and an
+  answer later than
   ``wait_s`` is an error, :attr:`RemoteRunner.error`, that bar sim ends the run on).
   At the end the runner gets SIGTERM (SIGKILL after 5 s). The runner is never left
   behind: it is started with
@@ -160,7 +161,8 @@ def start_remote_runner(loop: ControlLoop, config: str | Path, mode: str = "proc
         return RemoteRunner("none", f"no policy runner: {exc}", spec.controller)
     reason = ""
     bridge = None
-    inputs = (target.imu_topic, target.control_mode_topic, target.joint_state_topic)
+    inputs = (target.imu_topic, target.control_mode_topic, target.velocity_command_topic,
+              target.joint_state_topic)
     if mode == "process":
         transport = loaded.config.transport
         bridge = ZenohBridge.for_stack(stack.bus, transport)
@@ -232,13 +234,14 @@ def _start_process(loop: ControlLoop, bridge: Any, config: str | Path, endpoints
                 return f"bar policy run exited with status {code}: {_tail(text)}"
             return f"bar policy run did not come up within {start_timeout:g} s: {_tail(text)}"
     # The runner's inputs in the order the stack publishes them in a tick (IMU in the read,
-    # /control_mode in the mode manager's tick, the joint state from the broadcaster).
+    # /control_mode and /velocity_command in the mode manager's tick, the joint state from
+    # the broadcaster).
     lockstep = RemoteLockstep(loop.stack, controller, policy_dt, lambda: bridge.is_alive(name),
                               wait_s=wait_s, cancelled=cancelled,
                               resend=lambda: bridge.resend(inputs))
     loop.after_write.append(lockstep)
-    for topic in (inputs[0], inputs[2]):  # IMU and joint state: only the states it steps on
-        bridge.gate(topic, PolicyStepGate(policy_dt))
+    for topic in (inputs[0], inputs[-1]):  # IMU and joint state: only the states it steps on
+        bridge.gate(topic, PolicyStepGate(policy_dt, lambda: lockstep.engaged))
     runner = RemoteRunner("process", f"second process over Zenoh at {', '.join(endpoints)}",
                           controller, ", ".join(endpoints), process, bridge, None, lockstep,
                           log_path, loop)
