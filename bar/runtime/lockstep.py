@@ -111,8 +111,9 @@ class PolicyStepGate:
     A :meth:`~bar.transport.zenoh_bridge.ZenohBridge.gate` for the runner's joint-state and
     IMU topics. The runner steps on the first joint state of each policy step and on
     nothing else (:func:`~bar.policy.checks.policy_step`, its own rule), and idles unless
-    its controller is active (``open``: :attr:`RemoteLockstep.engaged`): the other states
-    would only cost a put, a decode and CPU in both processes. The step is tracked on every
+    its controller is active (for the joint state, ``open`` is
+    :attr:`RemoteLockstep.engaged`): the other states would only cost a put, a decode and
+    CPU in both processes. The step is tracked on every
     message, open or not, so a state in the middle of a step never passes as if it were the
     step's first.
     """

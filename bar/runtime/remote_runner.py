@@ -240,8 +240,10 @@ def _start_process(loop: ControlLoop, bridge: Any, config: str | Path, endpoints
                               wait_s=wait_s, cancelled=cancelled,
                               resend=lambda: bridge.resend(inputs))
     loop.after_write.append(lockstep)
-    for topic in (inputs[0], inputs[-1]):  # IMU and joint state: only the states it steps on
-        bridge.gate(topic, PolicyStepGate(policy_dt, lambda: lockstep.engaged))
+    # Only the states it steps on. The joint state also only while the runner may step; not
+    # the IMU: it goes out in the read, before a switch in the same tick engages the runner.
+    bridge.gate(inputs[-1], PolicyStepGate(policy_dt, lambda: lockstep.engaged))
+    bridge.gate(inputs[0], PolicyStepGate(policy_dt))
     runner = RemoteRunner("process", f"second process over Zenoh at {', '.join(endpoints)}",
                           controller, ", ".join(endpoints), process, bridge, None, lockstep,
                           log_path, loop)
