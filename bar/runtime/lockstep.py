@@ -111,16 +111,20 @@ class PolicyStepGate:
     A :meth:`~bar.transport.zenoh_bridge.ZenohBridge.gate` for the runner's joint-state and
     IMU topics. The runner steps on the first joint state of each policy step and on
     nothing else (:func:`~bar.policy.checks.policy_step`, its own rule), and idles unless
-    its controller is active (for the joint state, ``open`` is
-    :attr:`RemoteLockstep.engaged`): the other states would only cost a put, a decode and
-    CPU in both processes. The step is tracked on every
+    its controller is active (``open``: :attr:`RemoteLockstep.engaged`): the other states
+    would only cost a put, a decode and CPU in both processes. The step is tracked on every
     message, open or not, so a state in the middle of a step never passes as if it were the
-    step's first.
+    step's first. The first message of a step that found the gate closed is :attr:`held`
+    (see :meth:`take_held`); ``on_pass`` is called with each message let through, before
+    it goes out.
     """
 
-    def __init__(self, policy_dt: float, open: Callable[[], bool] = lambda: True) -> None:
+    def __init__(self, policy_dt: float, open: Callable[[], bool] = lambda: True,
+                 on_pass: Callable[[Any], None] | None = None) -> None:
         self.policy_dt = policy_dt
         self.open = open
+        self.on_pass = on_pass
+        self.held: Any = None
         self._last: int | None = None
 
     def __call__(self, message: Any) -> bool:
@@ -128,7 +132,21 @@ class PolicyStepGate:
         if grid == self._last:
             return False
         self._last = grid
-        return self.open()
+        if not self.open():
+            self.held = message
+            return False
+        self.held = None
+        if self.on_pass is not None:
+            self.on_pass(message)
+        return True
+
+    def take_held(self, stamp: float) -> Any:
+        """The message held back at ``stamp`` (then forgotten), or None."""
+        held = self.held
+        if held is None or float(held.header.stamp) != stamp:
+            return None
+        self.held = None
+        return held
 
 
 class RemoteLockstep:

@@ -240,10 +240,20 @@ def _start_process(loop: ControlLoop, bridge: Any, config: str | Path, endpoints
                               wait_s=wait_s, cancelled=cancelled,
                               resend=lambda: bridge.resend(inputs))
     loop.after_write.append(lockstep)
-    # Only the states it steps on. The joint state also only while the runner may step; not
-    # the IMU: it goes out in the read, before a switch in the same tick engages the runner.
-    bridge.gate(inputs[-1], PolicyStepGate(policy_dt, lambda: lockstep.engaged))
-    bridge.gate(inputs[0], PolicyStepGate(policy_dt))
+    # Only the states it steps on, while it may step. The IMU goes out in the read, before a
+    # switch in the same tick can engage the runner: a joint state let through brings the
+    # IMU of its tick along if that was held back.
+    imu_topic, joint_state_topic = inputs[0], inputs[-1]
+    imu_gate = PolicyStepGate(policy_dt, lambda: lockstep.engaged)
+
+    def imu_along(state: Any) -> None:
+        held = imu_gate.take_held(float(state.header.stamp))
+        if held is not None:
+            bridge.send_now(imu_topic, held)
+
+    bridge.gate(imu_topic, imu_gate)
+    bridge.gate(joint_state_topic, PolicyStepGate(policy_dt, lambda: lockstep.engaged,
+                                                  imu_along))
     runner = RemoteRunner("process", f"second process over Zenoh at {', '.join(endpoints)}",
                           controller, ", ".join(endpoints), process, bridge, None, lockstep,
                           log_path, loop)

@@ -168,6 +168,7 @@ class ZenohBridge:
         self._last_sent: dict[str, bytes] = {}
         self._zpubs: dict[str, Any] = {}
         self._gates: dict[str, Callable[[Any], bool]] = {}
+        self._put_now: dict[str, Callable[[Any], None]] = {}
         self.session: Any = None
         self._subs: list[Subscription[Any]] = []
         self._zenoh_objects: list[Any] = []
@@ -264,6 +265,7 @@ class ZenohBridge:
             self._worker = None
         self._zenoh_objects = []
         self._zpubs = {}
+        self._put_now = {}
         if self.session is not None:
             try:
                 self.session.close()
@@ -289,6 +291,9 @@ class ZenohBridge:
             keep = gates.get(topic)
             if keep is not None and not keep(message):
                 return
+            put(message)
+
+        def put(message: Any) -> None:
             try:
                 data = encode(message)
                 zpub.put(data)
@@ -300,7 +305,20 @@ class ZenohBridge:
             last[topic] = data  # kept for resend(): the bytes, no copy of the message
             sent[topic] += 1
 
+        self._put_now[topic] = put
         return send
+
+    def send_now(self, topic: str, message: Any) -> bool:
+        """Send ``message`` on publish topic ``topic`` to Zenoh only, past its gate; sent?
+
+        For a gate that held a message back and finds it wanted after all; call it from the
+        thread that publishes ``topic``, as :meth:`resend`.
+        """
+        put = self._put_now.get(topic)
+        if put is None:
+            return False
+        put(message)
+        return True
 
     def gate(self, topic: str, keep: Callable[[Any], bool] | None) -> None:
         """Send ``topic``'s messages to Zenoh only when ``keep(message)`` (None: all again).
