@@ -23,7 +23,7 @@ state. The steps before are idle for the runner in every run alike.
 **Resend.** The bridge puts with congestion control DROP, so on a loaded machine a joint
 state or its answer can be lost, and waiting longer would not bring it. After ``resend_s``
 without an answer the lockstep calls ``resend`` (bar sim: the bridge puts the last IMU,
-``/control_mode`` and joint state again, the same messages with the same stamps), then
+``/control_mode``, velocity command and joint state again, the same bytes), then
 again after twice as long, and so on (at most every :data:`RESEND_MAX_S`). The runner
 answers a repeated state of the step it answered last with its cached answer (it never
 runs the policy twice for one step) and the controller drops that repeat when it already

@@ -233,12 +233,27 @@ def _start_process(loop: ControlLoop, bridge: Any, config: str | Path, endpoints
             if code is not None and time.monotonic() <= deadline:
                 return f"bar policy run exited with status {code}: {_tail(text)}"
             return f"bar policy run did not come up within {start_timeout:g} s: {_tail(text)}"
-    # The runner's inputs in the order the stack publishes them in a tick (IMU in the read,
-    # /control_mode and /velocity_command in the mode manager's tick, the joint state from
-    # the broadcaster).
-    lockstep = RemoteLockstep(loop.stack, controller, policy_dt, lambda: bridge.is_alive(name),
-                              wait_s=wait_s, cancelled=cancelled,
-                              resend=lambda: bridge.resend(inputs))
+    lockstep = lockstep_over(loop, bridge, controller, policy_dt, inputs,
+                             lambda: bridge.is_alive(name), wait_s, cancelled)
+    runner = RemoteRunner("process", f"second process over Zenoh at {', '.join(endpoints)}",
+                          controller, ", ".join(endpoints), process, bridge, None, lockstep,
+                          log_path, loop)
+    runner._tmp = tmp
+    return runner
+
+
+def lockstep_over(loop: ControlLoop, bridge: Any, controller: str, policy_dt: float,
+                  inputs: tuple[str, ...], alive: Callable[[], bool], wait_s: float = WAIT_S,
+                  cancelled: Callable[[], bool] | None = None) -> RemoteLockstep:
+    """A :class:`RemoteLockstep` on ``loop`` with a runner across ``bridge``, wired up.
+
+    ``inputs``: the runner's topics in the order the stack publishes them in a tick — IMU
+    (in the read), ``/control_mode`` and the velocity command (the mode manager's tick),
+    the joint state (the broadcaster), IMU first and joint state last; a late answer has
+    the bridge resend them. The joint state and the IMU get a :class:`PolicyStepGate`.
+    """
+    lockstep = RemoteLockstep(loop.stack, controller, policy_dt, alive, wait_s=wait_s,
+                              cancelled=cancelled, resend=lambda: bridge.resend(inputs))
     loop.after_write.append(lockstep)
     # Only the states it steps on, while it may step. The IMU goes out in the read, before a
     # switch in the same tick can engage the runner: a joint state let through brings the
@@ -254,8 +269,4 @@ def _start_process(loop: ControlLoop, bridge: Any, config: str | Path, endpoints
     bridge.gate(imu_topic, imu_gate)
     bridge.gate(joint_state_topic, PolicyStepGate(policy_dt, lambda: lockstep.engaged,
                                                   imu_along))
-    runner = RemoteRunner("process", f"second process over Zenoh at {', '.join(endpoints)}",
-                          controller, ", ".join(endpoints), process, bridge, None, lockstep,
-                          log_path, loop)
-    runner._tmp = tmp
-    return runner
+    return lockstep

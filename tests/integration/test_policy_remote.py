@@ -24,7 +24,9 @@ from bar.control import DAMPING, POSITION, STIFFNESS
 from bar.controllers import RemotePolicyController
 from bar.runtime import ControlLoop, build_stack
 from bar.runtime.lockstep import RemoteLockstep
+from bar.runtime.remote_runner import lockstep_over
 from bar.runtime.runner import alive_name
+from bar.topics import CONTROL_MODE, IMU, JOINT_STATES, VELOCITY_COMMAND
 from bar.transport.zenoh_bridge import ZenohBridge
 from bar.validation import validate_path
 
@@ -72,8 +74,10 @@ def rig(tmp_path: Path) -> Iterator[Rig]:
     bridge.watch_alive(ALIVE)
     remote = stack.manager.controller(CONTROLLER)
     assert isinstance(remote, RemotePolicyController)
-    lockstep = RemoteLockstep(stack, CONTROLLER, 0.02, lambda: bridge.is_alive(ALIVE))
-    loop.after_write.append(lockstep)
+    # As bar sim wires it: the bridge resends the runner's inputs while an answer is late.
+    inputs = (IMU.name, CONTROL_MODE.name, VELOCITY_COMMAND.name, JOINT_STATES.name)
+    lockstep = lockstep_over(loop, bridge, CONTROLLER, 0.02, inputs,
+                             lambda: bridge.is_alive(ALIVE))
     loop.start()
     r = Rig(config, f"tcp/127.0.0.1:{port}", loop, bridge, remote, lockstep)
     try:
