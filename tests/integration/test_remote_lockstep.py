@@ -122,3 +122,30 @@ def test_the_session_is_the_same_with_a_process_burning_cpu_beside_it(tmp_path: 
     assert idle["accepted"] == idle["answered"] == 25  # 4.30 … 4.78: every policy step
     assert idle["stale_events"] == 0 and idle["final_state"] == "finished"
     assert loaded == idle
+
+
+def test_bar_sim_ends_with_an_error_and_the_robot_soft_when_the_runner_never_answers(
+        tmp_path: Path) -> None:
+    # The runner listens for joint states on a topic the stack never publishes: it is up
+    # (its liveliness token is there) but never answers.
+    config = on_free_port(ROOT / "configs" / "bar_lite.yaml", tmp_path)
+    text = config.read_text()
+    text = text.replace("  controller: remote_policy_controller\n",
+                        "  controller: remote_policy_controller\n"
+                        "  joint_state_topic: /lite/joint_states_elsewhere\n", 1)
+    text = text.replace("transport:\n", "transport:\n"
+                        "  types: {/lite/joint_states_elsewhere: JointState}\n", 1)
+    config.write_text(text)
+    summary_path = tmp_path / "s.json"
+    result = subprocess.run([*BAR, "sim", str(config), "--quiet", "--script", SHORT_SESSION,
+                             "--runner-timeout", "0.5", "--summary", str(summary_path)],
+                            capture_output=True, text=True, timeout=RUN_BOUND_S, cwd=ROOT)
+    assert result.returncode == 1, result.stdout + result.stderr
+    assert "Traceback" not in result.stderr
+    assert "error: the policy runner did not answer the joint state of t = 4.3" in result.stdout
+    summary = json.loads(summary_path.read_text())
+    assert "within 0.5 s of wall time" in summary["error"]
+    assert summary["final_state"] == "damping"  # the fallback, followed by the chart
+    assert [f["failed"] for f in summary["fallbacks"]] == [CONTROLLER]
+    lockstep = summary["extra"]["remote_runner"]["lockstep"]
+    assert lockstep["timeouts"] == 1 and lockstep["resends"] >= 1
