@@ -42,6 +42,8 @@ bench: $(STAMP)
 	$(BIN)/python bench/tick.py
 	$(BIN)/python bench/modes.py
 	$(BIN)/python bench/sim.py
+	$(BIN)/python bench/session.py
+	$(BIN)/python bench/record.py
 	$(BIN)/python bench/policy.py
 	$(BIN)/python bench/can_bus.py
 	$(BIN)/python bench/startup.py

@@ -33,6 +33,7 @@ from bar.record import McapRecorder, plot_recording
 from bar.record.live import LiveServer
 from bar.ros2.bridge import start_ros2
 from bar.runtime import ControlLoop, build_stack
+from bar.runtime.lockstep import WAIT_S
 from bar.runtime.piano_session import piano_script
 from bar.runtime.remote_runner import MODES as RUNNER_MODES
 from bar.runtime.remote_runner import RemoteRunner, start_remote_runner
@@ -64,6 +65,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
                    help="the policy runner for START_REMOTE: a second process over Zenoh "
                         "(process), inside bar sim (inprocess), or none; auto = process when "
                         "the script starts remote, else none")
+    p.add_argument("--runner-timeout", type=positive_seconds, default=WAIT_S, metavar="S",
+                   help="wall seconds the lockstep waits for one answer of a runner process "
+                        f"before the run ends with an error (default {WAIT_S:g})")
     p.add_argument("--realtime", action="store_true", help="pace the run to the wall clock")
     p.add_argument("--viewer", action="store_true",
                    help="show MuJoCo's viewer; its key 9 releases the support")
@@ -153,8 +157,8 @@ def format_summary(summary: SessionSummary) -> str:
         if "lockstep" in remote:
             ls = remote["lockstep"]
             lines.append(f"  lockstep: waited {ls['waits']}× for the runner "
-                         f"({ls['wall_waiting_s']:.3f} s of wall time), {ls['timeouts']} "
-                         "timeouts")
+                         f"({ls['wall_waiting_s']:.3f} s of wall time), sent the state again "
+                         f"{ls.get('resends', 0)}×, {ls['timeouts']} timeouts")
     if summary.base:
         lines.append(format_base(summary.base))
     piano = summary.piano
@@ -246,8 +250,9 @@ def _run(args: argparse.Namespace, script: list[ScriptEvent], loop: ControlLoop,
         err.say("bar sim: note: --record-ros2 is deprecated; --record writes ROS 2 types")
     hardware = loop.stack.hardware
 
-    def diverged() -> str:
-        return hardware.diverged if isinstance(hardware, WatchesFloatingBase) else ""
+    def diverged() -> str:  # and a runner that did not answer within --runner-timeout
+        sim = hardware.diverged if isinstance(hardware, WatchesFloatingBase) else ""
+        return sim or (remote_runner.error if remote_runner is not None else "")
 
     def stopped_by() -> str:
         first = STOPS.first
@@ -268,7 +273,8 @@ def _run(args: argparse.Namespace, script: list[ScriptEvent], loop: ControlLoop,
                 err.say(f"bar sim: Foxglove live view on {live.url}")
         if runner_mode != "none" or args.runner == "none":
             remote_runner = start_remote_runner(loop, args.config, runner_mode,
-                                                cancelled=STOPS.requested)
+                                                cancelled=STOPS.requested,
+                                                wait_s=args.runner_timeout)
             if remote_runner.mode != runner_mode and not args.quiet:
                 err.say(f"bar sim: {remote_runner.note}")
         bridge = remote_runner.bridge if remote_runner is not None else None

@@ -37,10 +37,9 @@ def test_default_session_visits_the_states_in_order_and_reaches_the_standby_pose
     assert remote["mode"] == "process", remote["note"]  # a second process, over Zenoh
     assert remote["commands_accepted"] > 0 and remote["commands_rejected"] == 0
     assert remote["exit_code"] == 0 and remote["lockstep"]["waits"] > 0
-    # In lockstep no command is ever stale. The lockstep gives up waiting after a bound of
-    # wall time (a loaded machine can exceed it; bar.runtime.lockstep), and then staleness
-    # is the right answer: it is what this asserts, not how fast the machine was.
-    assert remote["stale_events"] == 0 or remote["lockstep"]["timeouts"] > 0, remote
+    # In lockstep no command is ever stale: a late answer is asked for again (resend), and a
+    # wait past --runner-timeout would have ended the run with an error, not a success.
+    assert remote["stale_events"] == 0 and remote["lockstep"]["timeouts"] == 0, remote
     assert summary["final_state"] == "finished"
     assert summary["standby_pose_error_rad"] < STANDBY_POSE_TOLERANCE_RAD
     assert summary["update_rate"] == 500
