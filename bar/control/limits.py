@@ -49,10 +49,20 @@ class CommandLimiter:
         self.nonfinite_events = 0
         """Cycles in which at least one command was not finite."""
         self.last_nonfinite_joints: tuple[str, ...] = ()
+        self._bound: NDArray[np.float64] | None = None
+        self._flat: NDArray[np.float64] | None = None
 
     def apply(self, commands: NDArray[np.float64]) -> bool:
         """Clamp in place; return False if some row was non-finite (and was zeroed)."""
-        finite = math.isfinite(float(np.add.reduce(commands, axis=None)))
+        if commands is not self._bound:
+            self._bound = commands
+            self._flat = commands.reshape(-1) if commands.flags.c_contiguous else None
+        flat = self._flat
+        # The dot product of the table with itself is NaN or inf when any value is (one BLAS
+        # call, cheaper than a sum's reduction); huge finite values overflow it too, and the
+        # slow path below tells those apart.
+        total = float(np.dot(flat, flat)) if flat is not None else float(np.sum(commands))
+        finite = math.isfinite(total)
         if not finite:
             bad = ~np.isfinite(commands).all(axis=1)
             if bad.any():

@@ -150,7 +150,7 @@ class ControllerManager:
         self._read_all = None
         if stacked is not None and stacked.shape == (3, len(self.table.joint_names)):
             rows = stacked
-            if all(a.base is rows and _same_view(a, rows[i]) for i, a in enumerate((p, v, e))):
+            if all(_same_view(a, rows[i]) for i, a in enumerate((p, v, e))):
                 self._read_all = rows.T  # made once here, so a read allocates nothing
         self._read_bound = (p, v, e, stacked)
 
@@ -197,7 +197,8 @@ class ControllerManager:
             base_dir=self.base_dir,
         )
         try:
-            controller = cls(validated, context)
+            with self.bus.owned_by(name, idle=True):
+                controller = cls(validated, context)
             command_claim = self.table.command_claim(controller.command_interface_configuration())
             state_claim = self.table.state_claim(controller.state_interface_configuration())
         except ValueError as exc:
@@ -453,9 +454,13 @@ class ControllerManager:
         ctrl.state = entry.state_loan.array
         entry.state_loan.pull()
         entry.command_loan.pull()
+        # Its subscriptions read from now on: the ones with a provider (/imu/data) get the
+        # current message before on_activate looks for it.
+        self.bus.set_idle(entry.name, False)
         if self._call_hook(entry, "on_activate") is not ReturnType.OK:
             ctrl.command, ctrl.state = np.zeros((0, 5)), np.zeros((0, 3))
             entry.command_loan = entry.state_loan = None
+            self.bus.set_idle(entry.name, True)
             return False
         ctrl.lifecycle_state = LifecycleState.ACTIVE
         entry.phase = self._cycle  # its first update() is the next cycle run (or this one)
@@ -470,6 +475,7 @@ class ControllerManager:
         self._generation += 1
         self._call_hook(entry, "on_deactivate")
         entry.controller.lifecycle_state = LifecycleState.INACTIVE
+        self.bus.set_idle(entry.name, True)
         if entry in self._active:
             self._active.remove(entry)
         self._owner[entry.command_mask] = -1
@@ -495,8 +501,12 @@ class ControllerManager:
 
     def _call_hook(self, entry: ControllerEntry, hook: str) -> ReturnType:
         self._generation += 1  # every lifecycle change goes through a hook
+        # What it subscribes to in a hook is idle unless it is (becoming) active: see
+        # bar.transport.bus; only publishers with a provider skip idle subscriptions.
+        idle = hook != "on_activate" and entry.state is not LifecycleState.ACTIVE
         try:
-            result = getattr(entry.controller, hook)()
+            with self.bus.owned_by(entry.name, idle):
+                result = getattr(entry.controller, hook)()
         except Exception as exc:
             entry.last_error = f"{hook} raised {type(exc).__name__}: {exc}"
             log.exception("%s.%s raised", entry.name, hook)

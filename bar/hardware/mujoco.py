@@ -36,6 +36,7 @@ from bar.control.limits import JointLimits
 from bar.errors import HardwareError
 from bar.hardware.base import HardwareState
 from bar.hardware.mujoco_base import BaseWatch
+from bar.hardware.mujoco_gather import Gather, gatherer
 from bar.hardware.mujoco_imu import find_imu, level_mount
 from bar.hardware.mujoco_model import ModelError, load_model
 from bar.hardware.piano_sensor import KeyboardSensor
@@ -47,6 +48,8 @@ INSTABILITY_WARNINGS = tuple(
                      mujoco.mjtWarning.mjWARN_BADQACC)
 )
 """MuJoCo resets the simulation when it sees these; for bar they mean it went unstable."""
+FULL_CHECK_EVERY = 10
+"""Ticks between the whole-model finite check of qvel (MuJoCo's own checks run every step)."""
 
 
 class MujocoSettings(Protocol):
@@ -117,16 +120,20 @@ class MujocoHardware:
         self.clamped = self._clamp_into_ranges()
         mujoco.mj_forward(self.model, self.data)
         n = len(joints)
-        self.state = HardwareState.zeros(n)
         self._bias_kp = self.model.actuator_biasprm[:, 1]
         self._bias_kd = self.model.actuator_biasprm[:, 2]
+        self._ctrl = self.data.ctrl
         self._scratch = np.zeros(n)
+        self._write_bound: NDArray[np.float64] | None = None
+        self._write_views: tuple[NDArray[np.float64], ...] = ()
         self._nstep = 0
         self._period = 0.0
         self.time = 0.0
         self._unstable = ""
-        self._instability = [self.data.warning[w] for w in INSTABILITY_WARNINGS]
+        self._instability = tuple(self.data.warning[w] for w in INSTABILITY_WARNINGS)
         self._instability_seen = self._instability_count()
+        self._qvel = self.data.qvel
+        self._steps = 0
         self._body_id = self.model.body(self.base_body).id
         self.imu = find_imu(self.model, self._body_id, spec.imu_orientation_sensor,
                             spec.imu_gyro_sensor, spec.imu_accelerometer_sensor)
@@ -134,7 +141,6 @@ class MujocoHardware:
             None if sensor is None else np.arange(sensor.adr, sensor.adr + sensor.dim)
             for sensor in (self.imu.orientation, self.imu.gyro, self.imu.accelerometer)
         )
-        self._raw_quat = np.zeros(4)
         self._imu_mount = np.array([1.0, 0.0, 0.0, 0.0])
         if self._quat_index is not None:
             self._imu_mount = level_mount(self.data.sensordata[self._quat_index])
@@ -150,6 +156,59 @@ class MujocoHardware:
         self.viewer: object | None = None
         # Key joints (key_<note>) of a simulated piano: not robot joints, read as key states.
         self.keyboard = KeyboardSensor.find(self.model, self.data)
+        self.state, self._gather, self._gathered, self._quat_args = self._read_plan(n)
+
+    def _read_plan(self, n: int) -> tuple[
+        HardwareState, Gather, NDArray[np.float64],
+        tuple[NDArray[np.float64], NDArray[np.float64]] | None,
+    ]:
+        """What ``read`` copies, as one gather into one vector the state's arrays view.
+
+        The vector is q, dq, tau (the state's ``stacked`` rows), the raw orientation (the
+        IMU's framequat, else the base body's xquat), then the gyro and the accelerometer
+        when there are values for them.
+        """
+        fields: list[tuple[str, NDArray[np.intp]]] = [
+            ("qpos", self._qpos_index), ("qvel", self._dof_index),
+            ("actuator_force", np.arange(n)),
+        ]
+        if self._quat_index is not None:
+            fields.append(("sensordata", self._quat_index))
+        else:
+            fields.append(("xquat", self._body_id * 4 + np.arange(4)))
+        gyro: tuple[str, NDArray[np.intp]] | None = None
+        if self._gyro_index is not None:
+            gyro = ("sensordata", self._gyro_index)
+        elif self.floating:
+            gyro = ("qvel", np.arange(3, 6))
+        if gyro is not None:
+            fields.append(gyro)
+        if self._acc_index is not None:
+            fields.append(("sensordata", self._acc_index))
+        size = sum(len(index) for _, index in fields)
+        gathered = np.zeros(size)
+        stacked = gathered[:3 * n].reshape(3, n)
+        raw = gathered[3 * n:3 * n + 4]
+        state = HardwareState(
+            position=stacked[0], velocity=stacked[1], effort=stacked[2],
+            last_update=np.zeros(n), motor_fault=np.zeros(n, dtype=bool),
+            motor_fault_message=[""] * n, stacked=stacked,
+        )
+        end = 3 * n + 4
+        if gyro is not None:
+            state.imu_angular_velocity = gathered[end:end + 3]
+            end += 3
+        if self._acc_index is not None:
+            state.imu_linear_acceleration = gathered[end:end + 3]
+        # reported orientation = framequat ⊗ mount, or base⁻¹(start) ⊗ xquat without a sensor;
+        # a level IMU (mount = identity) is read straight into the state: nothing to turn.
+        quat_args: tuple[NDArray[np.float64], NDArray[np.float64]] | None = (
+            (raw, self._imu_mount) if self._quat_index is not None
+            else (self._base_inverse, raw))
+        if self._quat_index is not None and np.array_equal(self._imu_mount, [1.0, 0, 0, 0]):
+            state.imu_orientation = raw
+            quat_args = None
+        return state, gatherer(self.data, fields), gathered, quat_args
 
     def _clamp_into_ranges(self) -> list[str]:
         """Put every limited robot joint inside its range; the ones moved, for the log."""
@@ -194,7 +253,8 @@ class MujocoHardware:
         return self.base.summary() if self.base is not None else None
 
     def _instability_count(self) -> int:
-        return sum(int(w.number) for w in self._instability)
+        a, b, c = self._instability
+        return int(a.number + b.number + c.number)
 
     @property
     def timestep(self) -> float:
@@ -209,44 +269,50 @@ class MujocoHardware:
         """Nothing to open: the model is compiled."""
 
     def read(self, time: float) -> None:
-        """Joint state, applied torques and IMU into ``state``."""
+        """Joint state, applied torques and IMU into ``state`` (one gather, one quaternion)."""
         s = self.state
         if self._unstable:
             s.position.fill(math.nan)
             s.velocity.fill(math.nan)
             s.last_update.fill(time)
             return
-        d = self.data
-        d.qpos.take(self._qpos_index, out=s.position)
-        d.qvel.take(self._dof_index, out=s.velocity)
-        np.copyto(s.effort, d.actuator_force)
-        if self._quat_index is not None:
-            d.sensordata.take(self._quat_index, out=self._raw_quat)
-            mujoco.mju_mulQuat(s.imu_orientation, self._raw_quat, self._imu_mount)
-        else:
-            mujoco.mju_mulQuat(s.imu_orientation, self._base_inverse, d.xquat[self._body_id])
-        if self._gyro_index is not None:
-            d.sensordata.take(self._gyro_index, out=s.imu_angular_velocity)
-        elif self.floating:
-            s.imu_angular_velocity[:] = d.qvel[3:6]
-        if self._acc_index is not None:
-            d.sensordata.take(self._acc_index, out=s.imu_linear_acceleration)
+        self._gather(self._gathered)
+        turn = self._quat_args
+        if turn is not None:
+            mujoco.mju_mulQuat(s.imu_orientation, turn[0], turn[1])
         s.last_update.fill(time)
 
     def write(self, commands: NDArray[np.float64], time: float) -> None:
         """Load the MIT command into the actuators: ctrl = kp q* + kd dq* + tau_ff."""
-        kp = commands[:, STIFFNESS]
-        kd = commands[:, DAMPING]
+        if commands is not self._write_bound:
+            self._bind_write(commands)
+        kp, kd, q, dq, tau = self._write_views
+        ctrl, scratch = self._ctrl, self._scratch
+        # One-dimensional column views: numpy runs each in one inner loop, where an (n, 2)
+        # strided pair would cost one inner loop per joint.
         np.negative(kp, out=self._bias_kp)
         np.negative(kd, out=self._bias_kd)
-        ctrl = self.data.ctrl
-        np.multiply(kp, commands[:, POSITION], out=ctrl)
-        np.multiply(kd, commands[:, VELOCITY], out=self._scratch)
-        ctrl += self._scratch
-        ctrl += commands[:, EFFORT]
+        np.multiply(kp, q, out=ctrl)
+        np.multiply(kd, dq, out=scratch)
+        np.add(ctrl, scratch, out=ctrl)
+        np.add(ctrl, tau, out=ctrl)
+
+    def _bind_write(self, commands: NDArray[np.float64]) -> None:
+        """Column views of a command table, made once per table (no slicing per tick)."""
+        self._write_bound = commands
+        self._write_views = (commands[:, STIFFNESS], commands[:, DAMPING], commands[:, POSITION],
+                             commands[:, VELOCITY], commands[:, EFFORT])
 
     def step(self, period: float) -> None:
-        """Advance ``period`` seconds: a whole number of physics steps."""
+        """Advance ``period`` seconds: a whole number of physics steps.
+
+        Instability is caught here every tick: MuJoCo checks qpos, qvel (non-finite or past
+        1e10) and qacc at every physics step, resets the simulation and counts a warning;
+        the three counters are read after every call (three attribute reads). The sum of
+        every qvel (a reduction over the whole model) is only a second opinion after
+        MuJoCo's own checks, so it runs every ``FULL_CHECK_EVERY`` ticks; see
+        docs/performance.md for why that loses nothing.
+        """
         if period != self._period:
             self._nstep = self.substeps(period)
             self._period = period
@@ -254,10 +320,12 @@ class MujocoHardware:
             return
         mujoco.mj_step(self.model, self.data, nstep=self._nstep)
         self.time += period
-        d = self.data
+        self._steps += 1
         bad = self._instability_count()
-        # Velocities blow up first; a non-finite position then reaches the safety monitor.
-        if bad != self._instability_seen or not math.isfinite(float(np.add.reduce(d.qvel))):
+        if bad != self._instability_seen or (
+            not self._steps % FULL_CHECK_EVERY
+            and not math.isfinite(float(np.add.reduce(self._qvel)))
+        ):
             self._instability_seen = bad
             self._unstable = (
                 f"the simulation became unstable at t = {self.time:.3f} s "

@@ -55,9 +55,15 @@ class ControlLoop:
         self.mode_manager_failure: str = ""
         """Why the mode manager was stopped (empty while it runs)."""
         self._imu_pub = stack.bus.publisher(IMU.name, IMU.qos)
+        self._read_time = 0.0
+        if stack.hardware.state.has_imu:
+            # Built only while someone reads it; a controller that starts reading (an
+            # activated policy) is handed the current one at once (bar.transport.bus).
+            stack.bus.provide(IMU.name, self._imu_message)
         self._failure_pub = stack.bus.publisher(CONTROL_MODE.name, CONTROL_MODE.qos)
         self._states = stack.manager.table.states
         self._started = False
+        self._sim_clock = stack.clock if isinstance(stack.clock, SimClock) else None
         hardware = stack.hardware
         self._sim: SimulatedHardware | None = (
             hardware if isinstance(hardware, SimulatedHardware) else None
@@ -82,15 +88,19 @@ class ControlLoop:
     def _read(self, t: float) -> None:
         hw = self.stack.hardware
         hw.read(t)
+        self._read_time = t
         s = hw.state
         self.stack.manager.read(s)
-        if s.has_imu and self._imu_pub.has_subscribers:
-            self._imu_pub.publish(
-                Imu(Header(t), s.imu_orientation.copy(), s.imu_angular_velocity.copy(),
-                    s.imu_linear_acceleration.copy())
-            )
+        if s.has_imu and self._imu_pub.has_readers:
+            self._imu_pub.publish(self._imu_message())
         if self._base_state is not None:
             self._base_state(t)
+
+    def _imu_message(self) -> Imu:
+        """The IMU as last read (copies: a message is never changed after it is sent)."""
+        s = self.stack.hardware.state
+        return Imu(Header(self._read_time), s.imu_orientation.copy(),
+                   s.imu_angular_velocity.copy(), s.imu_linear_acceleration.copy())
 
     def tick(self) -> None:
         """One control cycle."""
@@ -101,8 +111,13 @@ class ControlLoop:
         t = stack.clock.now()
         self._read(t)
         status = stack.safety.check(t, stack.hardware.state, manager.commands_finite)
-        self._supervised(stack.mode_manager.on_safety, status)
-        self._supervised(stack.mode_manager.tick, t)
+        if not self.mode_manager_failure:  # _supervised, both calls in one try
+            mode_manager = stack.mode_manager
+            try:
+                mode_manager.on_safety(status)
+                mode_manager.tick(t)
+            except Exception as exc:
+                self._contain(exc)
         for hook in self.before_update:
             hook(t)
         events = manager.update(t, self.period)
@@ -114,9 +129,8 @@ class ControlLoop:
             hook(t)
         if self._sim is not None:
             self._sim.step(self.period)
-            clock = stack.clock
-            if isinstance(clock, SimClock):
-                clock.advance(self.period)
+            if self._sim_clock is not None:
+                self._sim_clock.advance(self.period)
         self.ticks += 1
 
     def _supervised(self, call: Callable[[Any], None], arg: Any) -> None:

@@ -13,6 +13,7 @@ published on ``/safety_status`` when it changes and at ``publish_rate_hz`` other
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Sequence
 from typing import Protocol
 
@@ -60,12 +61,21 @@ class SafetyMonitor:
         self._vmax = np.array([lim.velocity_max * spec.velocity_factor for lim in limits])
         self._tmax = np.array([lim.effort_max * spec.effort_factor for lim in limits])
         self._bad = np.zeros(n, dtype=bool)
-        # The fast screen compares one stacked array against one stacked bound:
-        # rows −q > −lower, q > upper, |dq| > vmax, |tau| > tmax, age > timeout.
-        self._values = np.zeros((5, n))
-        self._bounds = np.vstack([-self._lower, self._upper, self._vmax, self._tmax,
-                                  np.full(n, spec.state_timeout_ms / 1000.0)])
-        self._over = np.zeros((5, n), dtype=bool)
+        # The fast screen clamps one stacked array into one stacked box and counts what the
+        # clamp changed: rows q, dq, tau, age (time since the joint's last update). A value
+        # outside its bounds is moved, a NaN stays NaN (NaN − NaN ≠ 0), ±inf is moved: the
+        # count is 0 exactly when every value is finite and inside (the fault tests below
+        # are strict: q > upper, |dq| > vmax, age > timeout).
+        self._values = np.zeros((4, n))
+        self._stacked_for: tuple[object, ...] = ()
+        self._stacked_ok = False
+        self._clamped = np.zeros((4, n))
+        # The age row has no lower bound; the most negative float rather than −inf, so that
+        # an age of −inf is moved (and counted) without an inf − inf.
+        self._screen_lower = np.vstack([self._lower, -self._vmax, -self._tmax,
+                                        np.full(n, -sys.float_info.max)])
+        self._screen_upper = np.vstack([self._upper, self._vmax, self._tmax,
+                                        np.full(n, spec.state_timeout_ms / 1000.0)])
         self._max_xy2 = (
             None if spec.max_tilt is None else (1.0 - math.cos(min(spec.max_tilt, math.pi))) / 2
         )
@@ -136,25 +146,43 @@ class SafetyMonitor:
     def _screen(self, time: float, s: HardwareState) -> bool:
         """True when every joint is finite and inside every bound (no allocation)."""
         v = self._values
-        np.negative(s.position, out=v[0])
-        np.copyto(v[1], s.position)
-        np.abs(s.velocity, out=v[2])
-        np.abs(s.effort, out=v[3])
-        if len(s.last_update) == len(s.position):
-            np.subtract(time, s.last_update, out=v[4])
+        p, dq, tau, stacked = s.position, s.velocity, s.effort, s.stacked
+        bound = self._stacked_for
+        if not bound or p is not bound[0] or dq is not bound[1] or tau is not bound[2] \
+                or stacked is not bound[3]:
+            self._bind(p, dq, tau, stacked)
+        if self._stacked_ok and stacked is not None:
+            np.copyto(v[:3], stacked)
         else:
-            v[4].fill(0.0)
-        if not math.isfinite(float(np.add.reduce(v, axis=None))):
-            return False
-        np.greater(v, self._bounds, out=self._over)
-        return not self._over.any()
+            np.copyto(v[0], s.position)
+            np.copyto(v[1], s.velocity)
+            np.copyto(v[2], s.effort)
+        if len(s.last_update) == len(s.position):
+            np.subtract(time, s.last_update, out=v[3])
+        else:
+            v[3].fill(0.0)
+        c = self._clamped
+        np.maximum(v, self._screen_lower, out=c)
+        np.minimum(c, self._screen_upper, out=c)
+        np.subtract(c, v, out=c)
+        return not np.count_nonzero(c)
+
+    def _bind(self, p: np.ndarray, dq: np.ndarray, tau: np.ndarray,
+              stacked: np.ndarray | None) -> None:
+        """Whether ``stacked``'s rows are exactly q, dq, tau (checked when the arrays change)."""
+        self._stacked_for = (p, dq, tau, stacked)
+        self._stacked_ok = stacked is not None and stacked.shape == (3, len(p)) and all(
+            a.shape == row.shape and a.strides == row.strides
+            and a.__array_interface__["data"][0] == row.__array_interface__["data"][0]
+            for a, row in zip((p, dq, tau), stacked, strict=True)
+        )
 
     def _faults(self, time: float, s: HardwareState, commands_finite: bool) -> list[Fault]:
         if (
             self._screen(time, s)
             and commands_finite
             and not self.injected
-            and not (self.spec.motor_faults and s.motor_fault.any())
+            and not (self.spec.motor_faults and np.count_nonzero(s.motor_fault))
             and not self._tilted(s)
             and not (self._base is not None and (self._base.fall or self._base.free_fall))
         ):

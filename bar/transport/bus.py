@@ -10,14 +10,24 @@ Two kinds of subscription, as in an rclcpp executor:
 Transient-local publishers keep their last ``depth`` messages for subscribers that join
 later, which is how the mode manager sees ``is_finished`` from a standby controller that
 published before the mode manager subscribed.
+
+A subscription may be *idle*: its owner (a controller, named with :meth:`Bus.owned_by`
+while it subscribes) is not running. A high-rate publisher that can build its current
+message at any moment registers that with :meth:`Bus.provide` and asks
+:attr:`Publisher.has_readers` instead of ``has_subscribers``: it builds nothing while only
+idle subscriptions listen, and a subscription that wakes (:meth:`Bus.set_idle`) is handed
+the current message at once, so its owner starts with the newest value as if every one
+had been delivered. The control loop's ``/imu/data`` works this way: an inactive policy
+controller's subscription costs no message per tick.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import threading
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any, Generic, TypeVar
 
 from bar.qos import Durability, QoS, reliable
@@ -38,6 +48,8 @@ class Subscription(Generic[T]):
         self._callback = callback
         self._queue: deque[T] = deque(maxlen=qos.depth)
         self.dropped = 0
+        self.owner, self.idle = bus._owner_of_new()
+        """Who subscribed (see :meth:`Bus.owned_by`), and whether it reads now."""
 
     def _deliver(self, message: T) -> None:
         if self._callback is not None:
@@ -87,6 +99,21 @@ class Publisher(Generic[T]):
         """Whether anyone listens: lets a 500 Hz publisher skip building a message nobody reads."""
         return bool(self._bus._subs.get(self.topic) or self._bus._taps)
 
+    @property
+    def has_readers(self) -> bool:
+        """Whether anyone reads now: a tap or a subscription that is not idle.
+
+        Only for a topic with a :meth:`Bus.provide` source, so that a subscription skipped
+        while idle gets the current message when it wakes.
+        """
+        bus = self._bus
+        if bus._taps:
+            return True
+        for sub in bus._subs.get(self.topic, ()):  # noqa: SIM110 (a loop: no generator per tick)
+            if not sub.idle:
+                return True
+        return False
+
 
 class Bus:
     """Topics by name, within one process. Thread-safe."""
@@ -97,6 +124,9 @@ class Bus:
         self._latched: dict[str, deque[Any]] = {}
         self._taps: list[Callable[[str, Any], None]] = []
         self._services: dict[str, Callable[[Any], Any]] = {}
+        self._providers: dict[str, Callable[[], Any]] = {}
+        self._owner: tuple[str, bool, int] | None = None
+        """(owner, idle, thread) while :meth:`owned_by` is open."""
 
     def publisher(self, topic: str, qos: QoS | None = None) -> Publisher[Any]:
         """A publisher on ``topic``."""
@@ -118,6 +148,40 @@ class Bus:
             for message in backlog:
                 sub._deliver(message)
         return sub
+
+    @contextlib.contextmanager
+    def owned_by(self, owner: str, idle: bool) -> Iterator[None]:
+        """Subscriptions this thread makes inside the block belong to ``owner`` (a
+        controller's name), idle or not; :meth:`set_idle` changes them later."""
+        previous = self._owner
+        self._owner = (owner, idle, threading.get_ident())
+        try:
+            yield
+        finally:
+            self._owner = previous
+
+    def _owner_of_new(self) -> tuple[str | None, bool]:
+        owner = self._owner
+        if owner is None or owner[2] != threading.get_ident():
+            return None, False
+        return owner[0], owner[1]
+
+    def set_idle(self, owner: str, idle: bool) -> None:
+        """Mark ``owner``'s subscriptions idle or reading; one that wakes on a topic with a
+        :meth:`provide` source gets the current message before this returns."""
+        with self._lock:
+            mine = [sub for subs in self._subs.values() for sub in subs if sub.owner == owner]
+        for sub in mine:
+            woke = sub.idle and not idle
+            sub.idle = idle
+            source = self._providers.get(sub.topic) if woke else None
+            if source is not None:
+                sub._deliver(source())
+
+    def provide(self, topic: str, current: Callable[[], Any]) -> None:
+        """``current()`` builds ``topic``'s message now; see the module docstring."""
+        with self._lock:
+            self._providers[topic] = current
 
     def tap(self, observer: Callable[[str, Any], None]) -> None:
         """See every message on every topic (for recorders and bridges)."""

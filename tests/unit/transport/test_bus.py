@@ -415,3 +415,51 @@ def test_concurrent_publishers_lose_nothing_within_depth(bus: Bus) -> None:
     for k in range(threads):  # each publisher's own messages stay in its order
         mine = [i for (kk, i) in queued if kk == k]
         assert mine == list(range(per_thread))
+
+
+# ------------------------------------------------------------- idle subscriptions
+
+
+def test_has_readers_ignores_idle_subscriptions_has_subscribers_does_not(bus: Bus) -> None:
+    pub = bus.publisher("/imu")
+    with bus.owned_by("policy", idle=True):
+        sub = bus.subscribe("/imu", qos=reliable(10))
+    assert (sub.owner, sub.idle) == ("policy", True)
+    assert pub.has_subscribers and not pub.has_readers
+    bus.set_idle("policy", False)
+    assert pub.has_readers
+    bus.set_idle("policy", True)
+    assert not pub.has_readers
+    pub.publish(1)  # whoever publishes anyway still delivers to an idle subscription
+    assert sub.take() == [1]
+
+
+def test_a_waking_subscription_gets_the_providers_current_message_once(bus: Bus) -> None:
+    current = [0]
+    bus.provide("/imu", lambda: current[0])
+    with bus.owned_by("policy", idle=True):
+        sub = bus.subscribe("/imu", qos=reliable(10))
+    current[0] = 7
+    bus.set_idle("policy", False)
+    assert sub.take() == [7]
+    bus.set_idle("policy", False)  # already awake: nothing more
+    assert sub.take() == []
+
+
+def test_a_tap_is_a_reader(bus: Bus) -> None:
+    pub = bus.publisher("/imu")
+    assert not pub.has_readers
+    bus.tap(lambda topic, msg: None)
+    assert pub.has_readers
+
+
+def test_subscriptions_outside_owned_by_or_from_another_thread_are_never_idle(bus: Bus) -> None:
+    other: list[Any] = []
+    with bus.owned_by("policy", idle=True):
+        worker = threading.Thread(target=lambda: other.append(bus.subscribe("/imu")))
+        worker.start()
+        worker.join()
+    plain = bus.subscribe("/imu")
+    assert (other[0].owner, other[0].idle) == (None, False)
+    assert (plain.owner, plain.idle) == (None, False)
+    assert bus.publisher("/imu").has_readers
