@@ -67,6 +67,8 @@ class SafetyMonitor:
         # count is 0 exactly when every value is finite and inside (the fault tests below
         # are strict: q > upper, |dq| > vmax, age > timeout).
         self._values = np.zeros((4, n))
+        self._joint_rows, self._age = self._values[:3], self._values[3]
+        self._now = np.zeros(())
         self._stacked_for: tuple[object, ...] = ()
         self._stacked_ok = False
         self._clamped = np.zeros((4, n))
@@ -152,15 +154,17 @@ class SafetyMonitor:
                 or stacked is not bound[3]:
             self._bind(p, dq, tau, stacked)
         if self._stacked_ok and stacked is not None:
-            np.copyto(v[:3], stacked)
+            np.copyto(self._joint_rows, stacked)
         else:
-            np.copyto(v[0], s.position)
-            np.copyto(v[1], s.velocity)
-            np.copyto(v[2], s.effort)
-        if len(s.last_update) == len(s.position):
-            np.subtract(time, s.last_update, out=v[3])
+            np.copyto(v[0], p)
+            np.copyto(v[1], dq)
+            np.copyto(v[2], tau)
+        if len(s.last_update) == len(p):
+            # A 0-d array rather than the float: numpy converts a Python scalar per call.
+            self._now[()] = time
+            np.subtract(self._now, s.last_update, out=self._age)
         else:
-            v[3].fill(0.0)
+            self._age.fill(0.0)
         c = self._clamped
         np.maximum(v, self._screen_lower, out=c)
         np.minimum(c, self._screen_upper, out=c)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -42,6 +43,7 @@ def joint_values(i: int) -> st.SearchStrategy[tuple[float, float, float, float]]
     )
 
 
+@pytest.mark.filterwarnings("ignore:invalid value:RuntimeWarning")  # inf + -inf on purpose
 @settings(max_examples=400, deadline=None)
 @given(st.tuples(joint_values(0), joint_values(1)), st.booleans())
 def test_the_screen_passes_a_state_exactly_when_classify_finds_no_fault(
