@@ -69,6 +69,11 @@ def _same_view(a: NDArray[np.float64], b: NDArray[np.float64]) -> bool:
                 and a.shape == b.shape and a.strides == b.strides)
 
 
+def _copy_free(loan: Loan | None) -> bool:
+    """Whether pulling or pushing ``loan`` does nothing (none, a view, or no rows)."""
+    return loan is None or loan.is_view or loan.array.shape[0] == 0
+
+
 class MeasuredState(Protocol):
     """What :meth:`ControllerManager.read` copies from (a backend's ``HardwareState``)."""
 
@@ -486,13 +491,15 @@ class ControllerManager:
     def _refresh_free(self) -> None:
         np.less(self._owner, 0, out=self._free)
         self._any_free = bool(self._free.any())
-        # What update() iterates: bound methods, no loan copies for views, and when to run.
+        # What update() iterates: bound methods, no loan copies for views or for empty loans
+        # (a broadcaster claims no command), and when to run.
         self._run_list = [
             (
                 e,
                 e.controller.update,
-                None if e.state_loan is None or e.state_loan.is_view else e.state_loan.pull,
-                None if e.command_loan is None or e.command_loan.is_view else e.command_loan.push,
+                None if _copy_free(e.state_loan) or e.state_loan is None else e.state_loan.pull,
+                None if _copy_free(e.command_loan) or e.command_loan is None
+                else e.command_loan.push,
                 e.divisor,
                 e.phase,
             )

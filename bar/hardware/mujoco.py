@@ -321,7 +321,8 @@ class MujocoHardware:
         mujoco.mj_step(self.model, self.data, nstep=self._nstep)
         self.time += period
         self._steps += 1
-        bad = self._instability_count()
+        a, b, c = self._instability
+        bad = a.number + b.number + c.number
         if bad != self._instability_seen or (
             not self._steps % FULL_CHECK_EVERY
             and not math.isfinite(float(np.add.reduce(self._qvel)))

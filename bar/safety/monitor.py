@@ -26,6 +26,11 @@ from bar.safety.spec import SafetySpec
 from bar.topics import SAFETY_STATUS
 from bar.transport import Bus
 
+try:  # numpy's C function; np.count_nonzero wraps it in Python (a fifth of a µs per call)
+    from numpy._core.multiarray import count_nonzero as _count_nonzero
+except ImportError:  # pragma: no cover - another numpy layout
+    _count_nonzero = np.count_nonzero
+
 
 def tilt_from_quaternion(w: float, x: float, y: float, z: float) -> float:
     """Angle (rad) between the body z axis and the world z axis."""
@@ -169,7 +174,7 @@ class SafetyMonitor:
         np.maximum(v, self._screen_lower, out=c)
         np.minimum(c, self._screen_upper, out=c)
         np.subtract(c, v, out=c)
-        return not np.count_nonzero(c)
+        return not _count_nonzero(c)
 
     def _bind(self, p: np.ndarray, dq: np.ndarray, tau: np.ndarray,
               stacked: np.ndarray | None) -> None:
@@ -186,7 +191,7 @@ class SafetyMonitor:
             self._screen(time, s)
             and commands_finite
             and not self.injected
-            and not (self.spec.motor_faults and np.count_nonzero(s.motor_fault))
+            and not (self.spec.motor_faults and _count_nonzero(s.motor_fault))
             and not self._tilted(s)
             and not (self._base is not None and (self._base.fall or self._base.free_fall))
         ):
