@@ -147,6 +147,7 @@ class StandbyController(ModeController):
         # views of the three columns update() writes.
         self.command.fill(0.0)
         self._position = self.command[:, POSITION]
+        self._ramp = np.zeros(())
         self._stiffness = self.command[:, STIFFNESS]
         self._damping = self.command[:, DAMPING]
         self._ends = self.ends.tolist()
@@ -183,9 +184,10 @@ class StandbyController(ModeController):
             position *= alpha
             position += start
         first = self._durations[0]
-        ramp = elapsed / first if elapsed < first else 1.0
-        np.multiply(self.target_stiffness, ramp, out=self._stiffness)
-        np.multiply(self.target_damping, ramp, out=self._damping)
+        # The ramp as a 0-d array: numpy converts a Python float on every call (~0.6 µs).
+        self._ramp[()] = elapsed / first if elapsed < first else 1.0
+        np.multiply(self.target_stiffness, self._ramp, out=self._stiffness)
+        np.multiply(self.target_damping, self._ramp, out=self._damping)
         self.progress = elapsed / self.total if elapsed < self.total else 1.0
         if changed or time >= self._next_publish:
             self._next_publish = time + self._publish_every
