@@ -318,7 +318,7 @@ class MujocoHardware:
             self._period = period
         if self._unstable:
             return
-        mujoco.mj_step(self.model, self.data, nstep=self._nstep)
+        mujoco.mj_step(self.model, self.data, self._nstep)  # positional: pybind kwargs are slow
         self.time += period
         self._steps += 1
         a, b, c = self._instability

@@ -49,7 +49,8 @@ class Subscription(Generic[T]):
         self._queue: deque[T] = deque(maxlen=qos.depth)
         self.dropped = 0
         self.owner, self.idle = bus._owner_of_new()
-        """Who subscribed (see :meth:`Bus.owned_by`), and whether it reads now."""
+        """Who subscribed (see :meth:`Bus.owned_by`), and whether it reads now (change it
+        through :meth:`Bus.set_idle`, which keeps the bus's count of readers)."""
 
     def _deliver(self, message: T) -> None:
         if self._callback is not None:
@@ -107,12 +108,7 @@ class Publisher(Generic[T]):
         while idle gets the current message when it wakes.
         """
         bus = self._bus
-        if bus._taps:
-            return True
-        for sub in bus._subs.get(self.topic, ()):  # noqa: SIM110 (a loop: no generator per tick)
-            if not sub.idle:
-                return True
-        return False
+        return bool(bus._taps) or self.topic in bus._read_topics
 
 
 class Bus:
@@ -125,6 +121,8 @@ class Bus:
         self._taps: list[Callable[[str, Any], None]] = []
         self._services: dict[str, Callable[[Any], Any]] = {}
         self._providers: dict[str, Callable[[], Any]] = {}
+        self._read_topics: frozenset[str] = frozenset()
+        """Topics with a subscription that is not idle (kept by :meth:`_recount`)."""
         self._owner: tuple[str, bool, int] | None = None
         """(owner, idle, thread) while :meth:`owned_by` is open."""
 
@@ -144,6 +142,7 @@ class Bus:
         with self._lock:
             self._subs[topic] = [*self._subs.get(topic, []), sub]
             backlog = list(self._latched.get(topic, ()))
+            self._recount()
         if qos.durability is Durability.TRANSIENT_LOCAL:
             for message in backlog:
                 sub._deliver(message)
@@ -171,10 +170,13 @@ class Bus:
         :meth:`provide` source gets the current message before this returns."""
         with self._lock:
             mine = [sub for subs in self._subs.values() for sub in subs if sub.owner == owner]
-        for sub in mine:
-            woke = sub.idle and not idle
-            sub.idle = idle
-            source = self._providers.get(sub.topic) if woke else None
+        woke = [sub for sub in mine if sub.idle and not idle]
+        with self._lock:
+            for sub in mine:
+                sub.idle = idle
+            self._recount()
+        for sub in woke:
+            source = self._providers.get(sub.topic)
             if source is not None:
                 sub._deliver(source())
 
@@ -235,3 +237,9 @@ class Bus:
     def _remove(self, sub: Subscription[Any]) -> None:
         with self._lock:
             self._subs[sub.topic] = [s for s in self._subs.get(sub.topic, []) if s is not sub]
+            self._recount()
+
+    def _recount(self) -> None:
+        """Refresh ``_read_topics`` (under the lock; after any change of who reads)."""
+        self._read_topics = frozenset(
+            topic for topic, subs in self._subs.items() if any(not s.idle for s in subs))
