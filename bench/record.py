@@ -1,13 +1,17 @@
 """What ``--record`` costs the control thread: bar_lite in MuJoCo, ticks with and without it.
 
-Three ways, interleaved repeat by repeat in the same run, the same simulated seconds each:
-no recording (the baseline); ``bar sim``'s recorder (``background=False``: encodes CDR,
-JSON and the /tf bodies in the control thread); ``bar run``'s (``background=True``: the
-control thread takes copies, a writer thread encodes and writes). Measured: the control
-thread's wall time per tick, mean and p99 (``loop.tick()`` alone; in the background case
-the writer thread runs beside it, as it does in ``bar run``, and competes for the GIL).
-The recording's scene is built once before timing and not counted.
-Aim: ``bar run``'s way costs the control thread at most 1.5× the baseline (mean tick).
+Four ways, interleaved repeat by repeat in the same run, the same simulated seconds each:
+no recording (the baseline); ``inline`` (encodes CDR, JSON and the /tf bodies in the
+control thread); ``thread`` (the control thread queues copies, a writer thread in the same
+interpreter encodes and writes, competing for the GIL); ``process`` (``bar run``'s and
+``bar sim``'s way: the control thread copies numbers into a shared-memory ring, a writer
+process encodes and writes). Measured: the control thread's wall time per tick, mean and
+p99 (``loop.tick()`` alone; the writer thread or process runs beside it as in a command).
+The process way is timed with ``full="drop"`` (``bar run``) and its drops are printed;
+``bar sim`` uses ``full="wait"``, which waits only when the ring (4096 rows) is full.
+The recording's scene is built before timing (in the writer process: beside it).
+Aim: the writer process's way costs the control thread at most 1.5× the baseline (mean
+tick).
 
     python bench/record.py [--seconds 2] [--repeats 3]
 """
@@ -33,7 +37,7 @@ AIM = 1.5
 
 
 def tick_times(sim_seconds: float, mode: str, out: Path) -> np.ndarray:
-    """Seconds per tick of the control thread, recording ``mode`` (none/inline/background)."""
+    """Seconds per tick of the control thread, recording ``mode`` (none/inline/thread/process)."""
     report = validate_path(CONFIG)
     assert report.loaded is not None and report.chart is not None, report.problems
     stack = build_stack(report.loaded, chart=report.chart)
@@ -41,7 +45,7 @@ def tick_times(sim_seconds: float, mode: str, out: Path) -> np.ndarray:
     loop.start()
     recorder = None
     if mode != "none":
-        recorder = McapRecorder(out, loop, background=mode == "background")
+        recorder = McapRecorder(out, loop, writer=mode)  # type: ignore[arg-type]
     mm = stack.mode_manager
     assert mm.trigger("damp").success and mm.trigger("load").success
     ticks = round(sim_seconds * stack.update_rate)
@@ -65,7 +69,8 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=2.0)
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
-    results: dict[str, list[np.ndarray]] = {"none": [], "inline": [], "background": []}
+    results: dict[str, list[np.ndarray]] = {"none": [], "inline": [], "thread": [],
+                                            "process": []}
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(args.repeats):
             for mode in results:
@@ -77,10 +82,10 @@ def main() -> None:
         means[mode] = statistics.median(float(t.mean()) for t in runs)
         p99 = statistics.median(float(np.percentile(t, 99)) for t in runs)
         print(f"  {mode:<10}  mean tick {means[mode] * 1e6:8.1f} us   p99 {p99 * 1e6:8.1f} us")
-    for mode in ("inline", "background"):
+    for mode in ("inline", "thread", "process"):
         print(f"  {mode} / none: {means[mode] / means['none']:.2f}x")
-    ratio = means["background"] / means["none"]
-    print(f"aim: bar run's recording at most {AIM:g}x the baseline: "
+    ratio = means["process"] / means["none"]
+    print(f"aim: the writer process's recording at most {AIM:g}x the baseline: "
           f"{'met' if ratio <= AIM else 'NOT met'} ({ratio:.2f}x)")
 
 

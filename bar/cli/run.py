@@ -229,8 +229,8 @@ def _run(args: argparse.Namespace, err: Console) -> int:
                 _say(f"live: Foxglove on {live.url}")
             if ros2 is not None:
                 _say(f"ros2: node {ros2.spec.node_name} on the ROS 2 graph (docs/ros2.md)")
-            if args.record:  # a writer thread of its own: the loop only hands it copies
-                recording = McapRecorder(args.record, loop, background=True)
+            if args.record:  # a writer process: the loop only copies numbers to its ring
+                recording = McapRecorder(args.record, loop, writer="process")
                 for note in recording.notes:
                     _say(f"record: note: {note}")
             freeze_heap()  # the long full collection happens before any motor is enabled

@@ -238,7 +238,9 @@ def _run(args: argparse.Namespace, script: list[ScriptEvent], loop: ControlLoop,
     if args.plot and not record_path:
         temp_dir = tempfile.TemporaryDirectory(prefix="bar-sim-")
         record_path = str(Path(temp_dir.name) / "run.mcap")
-    recorder = McapRecorder(record_path, loop) if record_path else None
+    # A writer process encodes beside the physics; a full ring waits (lockstep: no loss).
+    recorder = McapRecorder(record_path, loop, writer="process", full="wait") \
+        if record_path else None
     if recorder is not None and args.record:
         for note in recorder.notes:
             err.say(f"bar sim: note: {note}")

@@ -148,6 +148,8 @@ class McapRecorder:
         """Messages written per topic (once closed, for the writer process)."""
         self.dropped = 0
         """Records the writer was too far behind to take, never waited for."""
+        self.rows = 0
+        """Rows put in the writer process's ring (``writer="process"``)."""
         self.epoch_ns = time.time_ns() - round(stack.clock.now() * 1e9)
         self._closed = False
         self._stopped = False  # the writer failed: nothing more is sent
@@ -223,6 +225,7 @@ class McapRecorder:
             return True
         process = self._process
         if process is not None and process.error:  # the writer process died or failed
+            self.error = process.error
             self._stopped = True
             return True
         return False
@@ -293,6 +296,7 @@ class McapRecorder:
                 row[at:at + n] = part.reshape(-1)
                 at += n
             ring.commit()
+            self.rows += 1
 
     def _on_tick(self, t: float) -> None:
         if self._halted():
