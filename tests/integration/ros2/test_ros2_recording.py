@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import signal
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +19,7 @@ pytest.importorskip("foxglove", reason="the scene needs the live extra: pip inst
 
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from integration.robots.robot_models import MJLAB, MJLAB_WHEEL, extract
+from integration.stop_helpers import children, gone, kill_if_alive, spawn, wait_for
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
@@ -207,3 +209,39 @@ def test_the_g1s_meshes_are_in_the_scene_as_triangles(
     assert "/tf_static" not in recording.topics  # every body of the G1 has a joint
     frames = {t.child_frame_id for t in recording.topics["/tf"][-1][2].transforms}
     assert frames == _body_names(model)
+
+
+def _writer_of(pid: int) -> int | None:
+    """The recording's writer process started by ``pid``, if it runs."""
+    for child in children(pid):
+        try:
+            if b"bar.record._writer_main" in Path(f"/proc/{child}/cmdline").read_bytes():
+                return child
+        except OSError:
+            continue
+    return None
+
+
+@pytest.mark.parametrize("sig", [None, signal.SIGTERM])
+def test_bar_sims_writer_process_is_gone_when_it_ends_or_is_terminated(
+        tmp_path: Path, sig: int | None) -> None:
+    path = tmp_path / "run.mcap"
+    proc = spawn("sim", str(ROOT / "configs/bar_lite.yaml"), "--realtime", "--quiet",
+                 "--duration", "60" if sig else "1", "--script", "0.2:damp",
+                 "--record", str(path))
+    writer = None
+    try:
+        writer = wait_for("the writer process", lambda: _writer_of(proc.pid))
+        assert isinstance(writer, int)
+        if sig is not None:
+            proc.send_signal(sig)
+        out, err = proc.communicate(timeout=120)
+        assert proc.returncode == (143 if sig else 0), out + err
+        assert "Traceback" not in err, err
+        wait_for("the writer to end with bar sim", lambda: gone(writer), timeout=30)
+        with path.open("rb") as stream:  # finished whole (summary and index)
+            assert make_reader(stream).get_summary() is not None
+        assert f"recording: {path}" in out
+    finally:
+        kill_if_alive(proc.pid)
+        kill_if_alive(writer if isinstance(writer, int) else None)
