@@ -13,6 +13,7 @@ it, and the command, which handles it, tells it to close once the loop has stopp
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sys
@@ -21,6 +22,9 @@ from typing import Any
 
 POLL_S = 0.01
 """How often the ring is read when nothing comes on the connection."""
+NICE = 10
+"""The writer's niceness: on shared CPUs the control loop (and the physics) go first; the
+ring (and, in ``bar sim``, waiting for a free row) absorbs the difference."""
 NAMES_WAIT_S = 10.0
 """How long a row may wait for its joint names (sent on the connection, just before)."""
 
@@ -138,6 +142,8 @@ def main(argv: list[str]) -> int:
             os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
     except (AttributeError, OSError):
         pass
+    with contextlib.suppress(OSError):  # behind the control loop for a CPU, when they share
+        os.nice(NICE)
     conn_fd, ring_fd, stream_fd, slots = (int(a) for a in argv)
     conn = Connection(conn_fd)
     try:
