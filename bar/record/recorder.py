@@ -185,6 +185,7 @@ class McapRecorder:
                                   int(model.nbody) if model is not None else 0)
             self._full_wait = full == "wait"
             self._names_ids: dict[int, tuple[list[str], int]] = {}
+            self._next_names_id = 0
             try:
                 self._process = WriterProcess(stream, self.path, {
                     "path": str(self.path), "epoch_ns": self.epoch_ns, "metadata": metadata,
@@ -265,19 +266,23 @@ class McapRecorder:
         known = self._names_ids.get(id(names))
         if known is not None and known[0] == names:
             return known[1]
-        names_id = len(self._names_ids)
-        copy = list(names)
-        assert self._process is not None
-        if not self._process.send(("names", names_id, copy)):
-            return -1
-        self._names_ids[id(names)] = (copy, names_id)
-        return names_id
+        with self._lock:  # two threads seeing new names at once get two ids
+            names_id = self._next_names_id
+            copy = list(names)
+            assert self._process is not None
+            if not self._process.send(("names", names_id, copy)):
+                return -1
+            self._next_names_id += 1
+            self._names_ids[id(names)] = (copy, names_id)
+            return names_id
 
     def _row(self, kind: int, code: float, t: float, stamp: float, aux: int,
              *parts: np.ndarray) -> None:
         """One ring row; dropped and counted when the ring is full (``full="drop"``)."""
         ring = self._ring
         with self._lock:  # a bus message may come from another thread than the loop's
+            if self._closed:  # closed by another thread since this message came
+                return
             row = ring.claim()
             while row is None:
                 if not self._full_wait or self._halted():
@@ -375,7 +380,8 @@ class McapRecorder:
             self.loop.after_write.remove(self._on_tick)
         if self._closed:
             return
-        self._closed = True
+        with self._lock:  # a row being written by another thread is finished first
+            self._closed = True
         process = self._process
         if process is not None:
             process.close()

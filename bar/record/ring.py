@@ -35,9 +35,10 @@ HEADER_BYTES = 64
 
 
 def _anonymous_file(size: int) -> int:
-    """A descriptor of ``size`` bytes of memory with no name (inheritable by a child)."""
+    """A descriptor of ``size`` bytes of memory with no name (the writer process is handed
+    a copy of it explicitly)."""
     try:
-        fd = os.memfd_create("bar-record-ring", 0)
+        fd = os.memfd_create("bar-record-ring")  # close-on-exec: no other child gets it
     except (AttributeError, OSError):
         with tempfile.TemporaryFile() as f:  # unlinked at once; the descriptor stays
             fd = os.dup(f.fileno())
