@@ -120,3 +120,26 @@ def test_a_killed_writer_is_reported_and_the_loop_goes_on(loop: ControlLoop,
     recorder.close()
     assert "killed by SIGKILL" in recorder.error and str(tmp_path / "run.mcap") in recorder.error
     assert _gone(pid)
+
+
+def test_without_a_model_the_imu_frame_goes_on_tf_from_the_writer_process_too(
+        tmp_path: Path) -> None:
+    report = validate_path(ROOT / "tests/fixtures/configs/bar_lite_ros2.yaml")  # mock joints
+    assert report.loaded is not None and report.chart is not None, report.problems
+    loop = ControlLoop(build_stack(report.loaded, chart=report.chart))
+    loop.start()
+    try:
+        inline = McapRecorder(tmp_path / "inline.mcap", loop, writer="inline")
+        process = McapRecorder(tmp_path / "process.mcap", loop, writer="process")
+        for _ in range(30):
+            loop.tick()
+            loop.stack.clock.advance(loop.period)  # type: ignore[attr-defined]
+        inline.close()
+        process.close()
+    finally:
+        loop.stop()
+    assert not process.error and process.counts == inline.counts
+    assert process.counts["/tf"] > 1 and process.counts["/imu/data"] > 1
+    got = read_recording(tmp_path / "process.mcap")
+    assert got["/tf"][0][1]["transforms"][0]["child_frame_id"] == "imu_link"
+    assert _unstamped(got["/tf"]) == _unstamped(read_recording(tmp_path / "inline.mcap")["/tf"])
