@@ -8,8 +8,8 @@ recording file, already opened here (so a path that cannot be written is an erro
 the run, as it always was), the shared :class:`~bar.record.ring.Ring`, and one end of a
 socket pair wrapped in a :class:`multiprocessing.connection.Connection`.
 
-The control thread fills ring slots itself (the recorder does: no system call, no lock
-shared with any other thread); everything else (the setup with the pickled MuJoCo model,
+The control thread fills ring slots itself (the recorder does: no system call, no
+allocation); everything else (the setup with the pickled MuJoCo model,
 joint names, the rare messages) it appends to a queue that a feeder thread here pickles and
 sends, and when the queue holds :data:`QUEUE_LIMIT` items it drops instead. The feeder also
 watches the child: if it exits before it was told to close, or says the file failed (a full
