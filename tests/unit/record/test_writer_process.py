@@ -11,7 +11,7 @@ import signal
 import time
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import pytest
 from mcap.reader import make_reader
@@ -101,9 +101,11 @@ def test_a_full_ring_drops_and_counts_and_the_loop_never_waits(
     assert _gone(pid)
 
 
-def test_a_killed_writer_is_reported_and_the_loop_goes_on(loop: ControlLoop,
-                                                         tmp_path: Path) -> None:
-    recorder = McapRecorder(tmp_path / "run.mcap", loop, writer="process")
+@pytest.mark.parametrize("full", ["drop", "wait"])  # bar run's and bar sim's
+def test_a_killed_writer_is_reported_and_the_loop_goes_on(loop: ControlLoop, tmp_path: Path,
+                                                         full: Literal["drop", "wait"]) -> None:
+    recorder = McapRecorder(tmp_path / "run.mcap", loop, writer="process", ring_slots=64,
+                            full=full)
     pid = recorder.writer_pid
     assert pid is not None
     for _ in range(10):
