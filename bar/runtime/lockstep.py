@@ -30,6 +30,14 @@ runs the policy twice for one step) and the controller drops that repeat when it
 has it, so a resend changes nothing but the wall time: the same commands arrive at the
 same control ticks on an idle or a loaded machine.
 
+**Thinning.** The bridge sends the runner process only what it steps on
+(:class:`PolicyStepGate` for the joint state and IMU) and thins the stack's telemetry that
+no remote reader needs at its full rate (:class:`ChangeGate`): ``/control_mode`` and the
+velocity command go out on a change, once per policy step while the runner may step, and
+on a heartbeat; ``/safety_status`` and the standby state on a change and the heartbeat.
+Only in this lockstep case (``lockstep_over``): ``bar run`` and the other runner modes send
+everything, and the bus's own subscribers always see every message.
+
 **The bound.** A wait longer than ``wait_s`` (default :data:`WAIT_S`, 30 s of wall time;
 ``bar sim --runner-timeout``) is an error: logged as one, kept in :attr:`RemoteLockstep.error`
 (``bar sim`` ends the run there with it and exits non-zero), and the RemotePolicyController
@@ -58,6 +66,7 @@ from typing import Any
 
 from bar.control import LifecycleState
 from bar.controllers.remote_policy import RemotePolicyController
+from bar.msgs import ControlMode, SafetyStatus, StandbyState, Twist
 from bar.policy.checks import policy_step
 from bar.runtime.stack import Stack
 from bar.topics import CONTROL_MODE, CONTROLLER_COMMAND
@@ -71,6 +80,8 @@ RESEND_S = 0.02
 """Wall seconds without an answer before the first resend (then doubling)."""
 RESEND_MAX_S = 0.5
 """The longest interval between two resends of one wait."""
+HEARTBEAT_S = 0.5
+"""Control seconds after which a :class:`ChangeGate` lets an unchanged message out again."""
 
 
 @dataclass
@@ -147,6 +158,76 @@ class PolicyStepGate:
             return None
         self.held = None
         return held
+
+
+_UNSEEN = object()
+
+
+def _no_change(_message: Any) -> tuple[()]:
+    return ()
+
+
+CONTENT: dict[type, Callable[[Any], object]] = {
+    ControlMode: lambda m: (m.state, m.active_controller, m.last_refused_intent,
+                            m.last_refusal_reason),
+    Twist: lambda m: (tuple(m.linear.tolist()), tuple(m.angular.tolist())),
+    SafetyStatus: lambda m: (m.ok, [(f.kind, f.joint) for f in m.faults]),
+    StandbyState: lambda m: (m.is_finished, m.segment),
+}
+"""What a :class:`ChangeGate` compares, per message type: all but the stamp and what only
+counts time (``time_in_state``, ``progress``, a fault's measured value)."""
+
+
+def content_of(kind: type) -> Callable[[Any], object]:
+    """The :data:`CONTENT` function of messages of ``kind`` (a type without one: nothing
+    counts as a change, only steps and heartbeats let its messages out)."""
+    return CONTENT.get(kind, _no_change)
+
+
+class ChangeGate:
+    """A :meth:`~bar.transport.zenoh_bridge.ZenohBridge.gate` that thins a telemetry topic.
+
+    True for a message whose ``content`` differs from the previous message's (at once,
+    open or not), for the first message of each policy step while ``open()`` (the runner
+    may step: it reads the newest ``/control_mode`` and velocity command at every step, and
+    a put lost to congestion control DROP is made good at the next step, as at the full
+    rate), for one every ``heartbeat_s`` of control time (a peer such as ``bar topic echo``
+    or ``bar mode cmd_vel`` still hears an unchanged topic), and when the stamps go back
+    (the stack restarted). Everything else is held back: the same content, which a reader
+    of the newest message already has. The step is tracked on every message, as in
+    :class:`PolicyStepGate`. :attr:`passed` and :attr:`held_back` count.
+    """
+
+    def __init__(self, policy_dt: float, content: Callable[[Any], object],
+                 open: Callable[[], bool] = lambda: True,
+                 heartbeat_s: float = HEARTBEAT_S) -> None:
+        self.policy_dt = policy_dt
+        self.content = content
+        self.open = open
+        self.heartbeat_s = heartbeat_s
+        self.passed = 0
+        self.held_back = 0
+        self._content: object = _UNSEEN
+        self._last_grid: int | None = None
+        self._stamp = -math.inf
+        self._next_beat = -math.inf
+
+    def __call__(self, message: Any) -> bool:
+        stamp = float(message.header.stamp)
+        grid = policy_step(stamp, self.policy_dt)
+        new_step = grid != self._last_grid
+        self._last_grid = grid
+        content = self.content(message)
+        changed = content != self._content
+        self._content = content
+        back = stamp < self._stamp
+        self._stamp = stamp
+        if changed or back or stamp >= self._next_beat - 1e-9 or (new_step and self.open()):
+            self._next_beat = stamp + self.heartbeat_s
+            self.passed += 1
+            return True
+        self.held_back += 1
+        return False
 
 
 class RemoteLockstep:
