@@ -37,7 +37,8 @@ from bar.runtime.session import run_session
 from bar.validation import load_validated
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from sim import bare_seconds  # bench/sim.py's bare loop: the same baseline
+from sim import CONFIG as BARE_CONFIG  # bench/sim.py's bare loop: the same baseline
+from sim import bare_runner
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
@@ -61,6 +62,12 @@ def on_free_port(where: Path) -> Path:
     return path
 
 
+def bare_seconds(sim_seconds: float) -> float:
+    """Wall time of bench/sim.py's bare mj_step + numpy MIT-law loop for ``sim_seconds``."""
+    run = bare_runner(BARE_CONFIG)
+    return sum(run(round(sim_seconds * 500))) / 1e9  # bar_lite's update_rate: 500 Hz
+
+
 def session(config: Path, mode: str) -> dict[str, Any]:
     """One default session with the runner ``mode``; its times and lockstep figures."""
     report = load_validated(config)
@@ -72,13 +79,14 @@ def session(config: Path, mode: str) -> dict[str, Any]:
     try:
         assert runner.mode == mode, runner.note
         summary = run_session(loop, parse_script(SIM_SCRIPT))
+        sent = dict(runner.bridge.sent) if runner.bridge is not None else {}
     finally:
         runner.close()
         loop.stop()
     out = runner.summary(loop)
     assert summary.final_state == "finished" and not summary.error, summary.error
     return {"wall": summary.wall_time_s, "sim": summary.sim_time_s, "start_up": start_up,
-            "accepted": out["commands_accepted"], "lockstep": out.get("lockstep")}
+            "accepted": out["commands_accepted"], "lockstep": out.get("lockstep"), "sent": sent}
 
 
 def main() -> None:
@@ -119,6 +127,9 @@ def main() -> None:
           f"{round_trip:.3f} ms per wait, {resends} resends in {args.repeats} runs; commands "
           f"accepted {[r['accepted'] for r in runs['process']]} (process), "
           f"{[r['accepted'] for r in runs['inprocess']]} (in-process)")
+    puts = runs["process"][-1]["sent"]
+    print(f"  Zenoh puts in the last process session: {sum(puts.values())} "
+          f"({', '.join(f'{t} {n}' for t, n in sorted(puts.items()))})")
     print(f"  ratio process/in-process: {proc / inproc:.2f}x session, "
           f"{(proc + proc_up) / (inproc + inproc_up):.2f}x with start-up")
     print(f"  ratio process/bare: {proc / bare_wall:.2f}x; in-process/bare: "
