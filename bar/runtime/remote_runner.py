@@ -39,8 +39,10 @@ from pathlib import Path
 from typing import Any
 
 from bar.errors import BarError
-from bar.runtime.lockstep import WAIT_S, PolicyStepGate, RemoteLockstep
+from bar.msgs import ControlMode, SafetyStatus, StandbyState, Twist
+from bar.runtime.lockstep import WAIT_S, ChangeGate, PolicyStepGate, RemoteLockstep, content_of
 from bar.runtime.loop import ControlLoop
+from bar.topics import SAFETY_STATUS, STANDBY_STATE
 
 log = logging.getLogger(__name__)
 START_TIMEOUT_S = 30.0
@@ -250,7 +252,10 @@ def lockstep_over(loop: ControlLoop, bridge: Any, controller: str, policy_dt: fl
     ``inputs``: the runner's topics in the order the stack publishes them in a tick — IMU
     (in the read), ``/control_mode`` and the velocity command (the mode manager's tick),
     the joint state (the broadcaster), IMU first and joint state last; a late answer has
-    the bridge resend them. The joint state and the IMU get a :class:`PolicyStepGate`.
+    the bridge resend them. The joint state and the IMU get a :class:`PolicyStepGate`;
+    ``/control_mode`` and the velocity command a :class:`ChangeGate` open while the runner
+    may step, and ``/safety_status`` and the standby state, which the runner does not
+    read, one that only lets changes and heartbeats out (docs/policies.md, "Timing").
     """
     lockstep = RemoteLockstep(loop.stack, controller, policy_dt, alive, wait_s=wait_s,
                               cancelled=cancelled, resend=lambda: bridge.resend(inputs))
@@ -269,4 +274,12 @@ def lockstep_over(loop: ControlLoop, bridge: Any, controller: str, policy_dt: fl
     bridge.gate(imu_topic, imu_gate)
     bridge.gate(joint_state_topic, PolicyStepGate(policy_dt, lambda: lockstep.engaged,
                                                   imu_along))
+    # The runner reads the newest /control_mode and velocity command at each step: a
+    # change at once, and one per step while it may step (a lost put is made good at the
+    # next step); the 50 Hz repeats in between and outside its steps are the same content.
+    mode_topic, velocity_topic = inputs[1], inputs[2]
+    for topic, kind in ((mode_topic, ControlMode), (velocity_topic, Twist)):
+        bridge.gate(topic, ChangeGate(policy_dt, content_of(kind), lambda: lockstep.engaged))
+    for topic, kind in ((SAFETY_STATUS.name, SafetyStatus), (STANDBY_STATE.name, StandbyState)):
+        bridge.gate(topic, ChangeGate(policy_dt, content_of(kind), lambda: False))
     return lockstep

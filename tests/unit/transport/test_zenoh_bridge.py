@@ -10,7 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from bar.msgs import Header, JointState, MITCommand
+from bar.msgs import ControlMode, Header, JointState, MITCommand
+from bar.runtime.lockstep import ChangeGate, content_of
 from bar.transport import Bus
 from bar.transport.codec import Reply
 from bar.transport.zenoh_bridge import TransportError, ZenohBridge, topic_key
@@ -158,3 +159,36 @@ def test_resend_puts_the_last_payload_again_to_zenoh_only(
     assert len(local.items) == 1  # the bus's own subscribers see it once
     assert stack.sent["/lite/joint_states"] == 1
     assert stack.counters()["resent"] == {"/lite/joint_states": 1}
+
+
+def test_a_change_gate_sends_changes_and_holds_back_repeats_on_zenoh_only() -> None:
+    endpoint = free_endpoint()
+    stack_bus, peer_bus = Bus(), Bus()
+    stack = ZenohBridge(stack_bus, listen=[endpoint], publish=["/control_mode"]).open()
+    peer = ZenohBridge(peer_bus, connect=[endpoint], subscribe=["/control_mode"]).open()
+    try:
+        stack.declare_alive("stack")
+        peer.watch_alive("stack")
+        assert peer.wait_alive("stack", WAIT_S)
+        remote, local = Inbox(), Inbox()
+        peer_bus.subscribe("/control_mode", remote)
+        stack_bus.subscribe("/control_mode", local)
+        gate = ChangeGate(0.02, content_of(ControlMode), lambda: False, heartbeat_s=10.0)
+        stack.gate("/control_mode", gate)
+        pub = stack_bus.publisher("/control_mode")
+        for k in range(10):  # standby at 50 Hz, then the switch, then remote at 50 Hz
+            pub.publish(ControlMode(Header(0.02 * k), "standby", "", 0.02 * k))
+        pub.publish(ControlMode(Header(0.19), "remote", "remote_policy_controller", 0.0))
+        for k in range(10, 20):
+            pub.publish(ControlMode(Header(0.02 * k), "remote", "remote_policy_controller"))
+        pub.publish(ControlMode(Header(0.4), "damping", "damping_controller", 0.0))
+        got = remote.wait(3)  # in order: the last change came after every earlier one
+        assert [(m.header.stamp, m.state) for m in got] == [  # type: ignore[attr-defined]
+            (0.0, "standby"), (0.19, "remote"), (0.4, "damping")]
+        assert len(local.items) == 22  # the bus's own subscribers see every one
+        assert stack.sent["/control_mode"] == 3 and (gate.passed, gate.held_back) == (3, 19)
+        assert stack.resend(["/control_mode"]) == 1  # the last one sent, again
+        assert [m.state for m in remote.wait(4)][-1] == "damping"  # type: ignore[attr-defined]
+    finally:
+        peer.close()
+        stack.close()
