@@ -277,9 +277,11 @@ def lockstep_over(loop: ControlLoop, bridge: Any, controller: str, policy_dt: fl
     # The runner reads the newest /control_mode and velocity command at each step: a
     # change at once, and one per step while it may step (a lost put is made good at the
     # next step); the 50 Hz repeats in between and outside its steps are the same content.
-    mode_topic, velocity_topic = inputs[1], inputs[2]
-    for topic, kind in ((mode_topic, ControlMode), (velocity_topic, Twist)):
+    runner_reads: tuple[tuple[str, type], ...] = ((inputs[1], ControlMode), (inputs[2], Twist))
+    for topic, kind in runner_reads:
         bridge.gate(topic, ChangeGate(policy_dt, content_of(kind), lambda: lockstep.engaged))
-    for topic, kind in ((SAFETY_STATUS.name, SafetyStatus), (STANDBY_STATE.name, StandbyState)):
+    nobody_steps_on: tuple[tuple[str, type], ...] = (
+        (SAFETY_STATUS.name, SafetyStatus), (STANDBY_STATE.name, StandbyState))
+    for topic, kind in nobody_steps_on:
         bridge.gate(topic, ChangeGate(policy_dt, content_of(kind), lambda: False))
     return lockstep
