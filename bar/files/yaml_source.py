@@ -266,8 +266,51 @@ def _offset_location(text: str, offset: int, file: str) -> Location:
     return Location(file, line, offset - (before.rfind("\n") + 1) + 1)
 
 
+MAX_FLOW_DEPTH = 100
+"""Deepest nesting of ``[ ]`` and ``{ }`` read. ruamel's scanner does work per open level for
+every token, so a few thousand levels take it tens of seconds before Python's recursion
+limit ends the parse; such a file is refused at once instead."""
+
+
+def _flow_depth_problem(text: str, file: str) -> Problem | None:
+    """Where ``text`` nests flow collections deeper than :data:`MAX_FLOW_DEPTH`, or None.
+
+    Brackets in comments and quoted scalars do not count (a quote opens a scalar only where
+    a scalar can start, so the apostrophe of ``don't`` opens nothing).
+    """
+    if text.count("[") + text.count("{") <= MAX_FLOW_DEPTH:
+        return None  # cannot nest deeper than it has brackets: the usual case, no scan
+    depth, quote, escaped, comment, prev = 0, "", False, False, "\n"
+    for offset, char in enumerate(text):
+        if comment:
+            comment = char != "\n"
+        elif quote:
+            if escaped:
+                escaped = False
+            elif char == "\\" and quote == '"':
+                escaped = True
+            elif char == quote:
+                quote = ""
+        elif char in "'\"" and prev in " \t\n[{,:-":
+            quote = char
+        elif char == "#" and prev in " \t\n":
+            comment = True
+        elif char in "[{":
+            depth += 1
+            if depth > MAX_FLOW_DEPTH:
+                return Problem(_offset_location(text, offset, file), "",
+                               f"not readable: nested too deeply (more than "
+                               f"{MAX_FLOW_DEPTH} levels of [ ] or {{ }})")
+        elif char in "]}":
+            depth = max(0, depth - 1)
+        prev = char
+    return None
+
+
 def parse_yaml(text: str, file: str) -> tuple[Any, Positions]:
     """Parse ``text``; raise :class:`ConfigError` (with line and column) if it is not YAML."""
+    if (too_deep := _flow_depth_problem(text, file)) is not None:
+        raise ConfigError([too_deep])
     yaml = YAML(typ="rt")
     yaml.allow_duplicate_keys = False
     positions = Positions(file)

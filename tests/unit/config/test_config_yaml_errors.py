@@ -113,9 +113,30 @@ def test_integer_with_thousands_of_digits_is_a_problem_not_an_exception(write):
     assert problem.message.startswith("a value cannot be read")
 
 
-def test_absurdly_deep_nesting_is_a_problem_not_an_exception(write):
+def test_absurdly_deep_nesting_is_refused_where_it_gets_too_deep(write):
+    # Refused before the YAML parser sees it: ruamel takes tens of seconds on 3,000 levels.
     problem = only_problem(write("robot: " + "[" * 3000 + "]" * 3000 + "\n"))
-    assert problem.message == "not readable: nested too deeply"
+    assert problem.message == "not readable: nested too deeply (more than 100 levels of [ ] or { })"
+    assert (problem.location.line, problem.location.column) == (1, 8 + 100)
+
+
+def test_brackets_in_quotes_and_comments_do_not_count_as_nesting(write):
+    deep = "[" * 150
+    text = (SMALL_ROBOT + f"# {deep}\n"
+            + f"extra_quoted: '{deep}'\nextra_double: \"\\\" {deep}\"\n"
+            + "extra_apostrophe: don't\n")
+    problems = problems_in(write(text))  # read whole: only its three extra keys are wrong
+    assert sorted(p.path for p in problems) == ["extra_apostrophe", "extra_double",
+                                                "extra_quoted"]
+    assert all(p.message.startswith("unknown key") for p in problems)
+
+
+def test_nesting_up_to_the_limit_is_read(write):
+    problems = problems_in(write("robot: " + "[" * 100 + "]" * 100 + "\n"))
+    # read, so the schema speaks: robot is a list, not the mapping it should be
+    assert any(p.path == "robot" and p.message.startswith("expected a mapping")
+               for p in problems), problems
+    assert not any("nested too deeply" in p.message for p in problems)
 
 
 def test_numeric_key_is_read_as_the_name_it_stands_for(write):
