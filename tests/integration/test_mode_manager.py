@@ -8,6 +8,7 @@ nothing here measures the wall clock.
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Iterator
 from concurrent.futures import Future
 from dataclasses import dataclass, field
@@ -338,10 +339,11 @@ def test_triggers_from_another_thread_get_the_right_answers(rig: Rig) -> None:
 
     thread = threading.Thread(target=operator)
     thread.start()
-    ticks = 0
-    while thread.is_alive() and ticks < 20 * RATE:
+    # Tick until the operator has all three answers: a tick count would run out first when a
+    # loaded machine leaves the operator thread unscheduled (its trigger then times out).
+    deadline = time.monotonic() + 120.0
+    while thread.is_alive() and time.monotonic() < deadline:
         rig.loop.tick()
-        ticks += 1
     thread.join(timeout=5)
     assert not thread.is_alive()
     damp, start, load = answers["damp"], answers["start_remote"], answers["load"]
