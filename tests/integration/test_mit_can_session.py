@@ -67,10 +67,27 @@ def host_stalled(summary_file: Path) -> bool:
     return bool(s["safety_events"]) and s["jitter_us"]["max"] >= 30_000
 
 
+def firmware_starved(summary_file: Path) -> bool:
+    """Whether the simulated firmware, not the driver, fell behind on a loaded machine.
+
+    Its four processes share one CPU with whatever else runs there; when that CPU is
+    saturated a third of the replies come after the tick's window and some motor stays
+    silent past the reply timeout. Such a run (every fault a silence, many late replies) is
+    run again once; any other fault fails at once.
+    """
+    if not summary_file.exists():
+        return False
+    s = json.loads(summary_file.read_text())
+    faults = [e["message"] for e in s["motor_fault_events"] if e["message"]]
+    late = sum(c["late"] for c in s["buses"].values())
+    sent = sum(c["sent"] for c in s["buses"].values())
+    return bool(faults) and all(m.startswith("no reply") for m in faults) and late > 0.1 * sent
+
+
 def test_the_documented_session_reaches_locomotion_without_a_fault(tmp_path: Path) -> None:
     summary_file = tmp_path / "run.json"
     r = bar_run(str(CONFIG), "--script", DOCUMENTED, "--summary", str(summary_file))
-    if r.returncode != 0 and host_stalled(summary_file):
+    if r.returncode != 0 and (host_stalled(summary_file) or firmware_starved(summary_file)):
         r = bar_run(str(CONFIG), "--script", DOCUMENTED, "--summary", str(summary_file))
     out = r.stdout
     assert r.returncode == 0, out + r.stderr
