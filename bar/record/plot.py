@@ -68,7 +68,7 @@ def plot_recording(
     import matplotlib.pyplot as plt
     from matplotlib.patches import Patch
 
-    data = read_recording(path)
+    data = read_recording(path, (JOINT_STATES.name, JOINT_COMMANDS.name, CONTROL_MODE.name))
     t_q, q, names = _series(data.get(JOINT_STATES.name, []), "position")
     t_r, ref, ref_names = _series(data.get(JOINT_COMMANDS.name, []), "position")
     if not len(t_q):
@@ -150,7 +150,7 @@ def plot_piano_roll(path: str | Path, out: str | Path, threshold: float = 0.5) -
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    data = read_recording(path)
+    data = read_recording(path, (PIANO_KEY_STATES.name, PIANO_GOAL.name))
     keys = data.get(PIANO_KEY_STATES.name, [])
     if not keys:
         raise PlotError(f"{path} has no /piano/key_states: record a run on a piano scene "

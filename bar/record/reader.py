@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 from collections import defaultdict
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from pathlib import Path
 from typing import Any
 
@@ -50,8 +50,11 @@ def _cdr_decoder(schema: Any) -> Callable[[bytes], Any] | None:
     return DecoderFactory().decoder_for("cdr", schema)
 
 
-def read_recording(path: str | Path) -> Rows:
+def read_recording(path: str | Path, topics: Collection[str] | None = None) -> Rows:
     """Topic → [(stack time in s, decoded message), ...] in time order.
+
+    ``topics``: only these are decoded (decoding CDR is pure Python: a plot that reads
+    three topics need not decode /tf's every body).
 
     Raises :class:`RecordingError` for a file that is missing or not MCAP, and for one whose
     ROS 2 channels cannot be decoded here (the ``ros2`` extra missing).
@@ -66,7 +69,9 @@ def read_recording(path: str | Path) -> Rows:
             for record in reader.iter_metadata():
                 if record.name == TIME_METADATA:
                     epoch_ns = int(record.metadata.get("epoch_ns", "0"))
-            for schema, channel, message in reader.iter_messages(log_time_order=True):
+            wanted = list(topics) if topics is not None else None
+            for schema, channel, message in reader.iter_messages(topics=wanted,
+                                                                 log_time_order=True):
                 t = (message.log_time - epoch_ns) / 1e9
                 if channel.message_encoding == "json":
                     out[channel.topic].append((t, json.loads(message.data)))

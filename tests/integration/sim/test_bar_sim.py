@@ -91,8 +91,11 @@ def test_a_joint_pushed_past_its_limit_in_the_simulator_ends_in_damping_within_t
 
 def test_the_recording_reads_back_with_every_topic_and_plots(tmp_path: Path) -> None:
     mcap, png = tmp_path / "run.mcap", tmp_path / "run.png"
+    # Every recorded topic, standby finished and locomotion reached, in half the default
+    # session (no remote runner: no topic of its is recorded).
     result = run_bar("sim", str(bar_lite(tmp_path)), "--quiet", "--record", str(mcap),
-                     "--plot", str(png))
+                     "--plot", str(png),
+                     "--script", "1.0:damp,2.0:load,6.5:start_locomotion,9.5:damp,10.0:quit")
     assert result.returncode == 0, result.stderr
     data = read_recording(mcap)
     assert set(TOPICS) <= set(data), set(TOPICS) - set(data)
