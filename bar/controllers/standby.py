@@ -150,6 +150,7 @@ class StandbyController(ModeController):
         self._ramp = np.zeros(())
         self._stiffness = self.command[:, STIFFNESS]
         self._damping = self.command[:, DAMPING]
+        self._hold = np.zeros_like(self.command)
         self._ends = self.ends.tolist()
         self._starts = self.starts.tolist()
         self._durations = self.durations.tolist()
@@ -163,6 +164,14 @@ class StandbyController(ModeController):
         )
 
     def update(self, time: float, period: float) -> ReturnType:
+        if self.is_finished:
+            # Holding the last pose at full gains: the whole command at once, rewritten
+            # every tick as the damping controller does (one call, not three).
+            np.copyto(self.command, self._hold)
+            if time >= self._next_publish:
+                self._next_publish = time + self._publish_every
+                self._publish(time)
+            return ReturnType.OK
         if self._t0 is None:
             self._t0 = time
         elapsed = time - self._t0
@@ -189,6 +198,8 @@ class StandbyController(ModeController):
         np.multiply(self.target_stiffness, self._ramp, out=self._stiffness)
         np.multiply(self.target_damping, self._ramp, out=self._damping)
         self.progress = elapsed / self.total if elapsed < self.total else 1.0
+        if self.is_finished:
+            self._hold = self.command.copy()  # the last pose, zero velocity and effort, gains
         if changed or time >= self._next_publish:
             self._next_publish = time + self._publish_every
             self._publish(time)

@@ -41,6 +41,11 @@ from bar.hardware.mujoco_imu import find_imu, level_mount
 from bar.hardware.mujoco_model import ModelError, load_model
 from bar.hardware.piano_sensor import KeyboardSensor
 
+try:  # numpy's C function; np.count_nonzero wraps it in Python (a fifth of a µs per call)
+    from numpy._core.multiarray import count_nonzero as _count_nonzero
+except ImportError:  # pragma: no cover - another numpy layout
+    _count_nonzero = np.count_nonzero
+
 log = logging.getLogger(__name__)
 
 INSTABILITY_WARNINGS = tuple(
@@ -126,6 +131,11 @@ class MujocoHardware:
         self._scratch = np.zeros(n)
         self._write_bound: NDArray[np.float64] | None = None
         self._write_views: tuple[NDArray[np.float64], ...] = ()
+        # The command last loaded into the actuators: MuJoCo keeps actuator parameters
+        # between steps, so an unchanged command (a held pose, a policy between its steps)
+        # needs no new load. NaN never equals itself, so a non-finite command always loads.
+        self._written = np.full((n, 5), np.nan)
+        self._write_changed = np.zeros((n, 5), dtype=bool)
         self._nstep = 0
         self._period = 0.0
         self.time = 0.0
@@ -191,7 +201,9 @@ class MujocoHardware:
         raw = gathered[3 * n:3 * n + 4]
         state = HardwareState(
             position=stacked[0], velocity=stacked[1], effort=stacked[2],
-            last_update=np.zeros(n), motor_fault=np.zeros(n, dtype=bool),
+            # No per-joint time: every joint is read from the simulation every tick, so
+            # none can be stale (the safety monitor then skips the age check).
+            last_update=np.zeros(0), motor_fault=np.zeros(n, dtype=bool),
             motor_fault_message=[""] * n, stacked=stacked,
         )
         end = 3 * n + 4
@@ -274,18 +286,26 @@ class MujocoHardware:
         if self._unstable:
             s.position.fill(math.nan)
             s.velocity.fill(math.nan)
-            s.last_update.fill(time)
             return
         self._gather(self._gathered)
         turn = self._quat_args
         if turn is not None:
             mujoco.mju_mulQuat(s.imu_orientation, turn[0], turn[1])
-        s.last_update.fill(time)
 
     def write(self, commands: NDArray[np.float64], time: float) -> None:
-        """Load the MIT command into the actuators: ctrl = kp q* + kd dq* + tau_ff."""
+        """Load the MIT command into the actuators: ctrl = kp q* + kd dq* + tau_ff.
+
+        A command equal, value for value, to the one loaded last is not loaded again (two
+        calls instead of eight); anything that changes the actuators otherwise forgets the
+        last load (:meth:`_forget_write`).
+        """
         if commands is not self._write_bound:
             self._bind_write(commands)
+        changed = self._write_changed
+        np.not_equal(commands, self._written, out=changed)
+        if not _count_nonzero(changed):
+            return
+        np.copyto(self._written, commands)
         kp, kd, q, dq, tau = self._write_views
         ctrl, scratch = self._ctrl, self._scratch
         # One-dimensional column views: numpy runs each in one inner loop, where an (n, 2)
@@ -297,8 +317,17 @@ class MujocoHardware:
         np.add(ctrl, scratch, out=ctrl)
         np.add(ctrl, tau, out=ctrl)
 
+    def _forget_write(self) -> None:
+        """The actuators were changed outside ``write``: the next write loads in full."""
+        self._written.fill(math.nan)
+
     def _bind_write(self, commands: NDArray[np.float64]) -> None:
         """Column views of a command table, made once per table (no slicing per tick)."""
+        if commands.shape != self._written.shape:
+            raise HardwareError(f"a command table of shape {commands.shape} for "
+                                f"{len(self.joint_names)} joints; expected "
+                                f"{self._written.shape}")
+        self._forget_write()
         self._write_bound = commands
         self._write_views = (commands[:, STIFFNESS], commands[:, DAMPING], commands[:, POSITION],
                              commands[:, VELOCITY], commands[:, EFFORT])
@@ -328,6 +357,7 @@ class MujocoHardware:
             and not math.isfinite(float(np.add.reduce(self._qvel)))
         ):
             self._instability_seen = bad
+            self._forget_write()  # MuJoCo's reset zeroed ctrl
             self._unstable = (
                 f"the simulation became unstable at t = {self.time:.3f} s "
                 "(non-finite or huge state: MuJoCo reset it)"
@@ -340,6 +370,7 @@ class MujocoHardware:
         self.data.ctrl[:] = 0.0
         self._bias_kp[:] = 0.0
         self._bias_kd[:] = 0.0
+        self._forget_write()
         close = getattr(self.viewer, "close", None)
         if close is not None:
             close()

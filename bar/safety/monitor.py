@@ -30,6 +30,7 @@ try:  # numpy's C function; np.count_nonzero wraps it in Python (a fifth of a µ
     from numpy._core.multiarray import count_nonzero as _count_nonzero
 except ImportError:  # pragma: no cover - another numpy layout
     _count_nonzero = np.count_nonzero
+_min_reduce = np.minimum.reduce
 
 
 def tilt_from_quaternion(w: float, x: float, y: float, z: float) -> float:
@@ -66,23 +67,17 @@ class SafetyMonitor:
         self._vmax = np.array([lim.velocity_max * spec.velocity_factor for lim in limits])
         self._tmax = np.array([lim.effort_max * spec.effort_factor for lim in limits])
         self._bad = np.zeros(n, dtype=bool)
-        # The fast screen clamps one stacked array into one stacked box and counts what the
-        # clamp changed: rows q, dq, tau, age (time since the joint's last update). A value
-        # outside its bounds is moved, a NaN stays NaN (NaN − NaN ≠ 0), ±inf is moved: the
-        # count is 0 exactly when every value is finite and inside (the fault tests below
-        # are strict: q > upper, |dq| > vmax, age > timeout).
-        self._values = np.zeros((4, n))
-        self._joint_rows, self._age = self._values[:3], self._values[3]
-        self._now = np.zeros(())
+        # The fast screen clamps the (3, n) rows q, dq, tau into one box and counts what the
+        # clamp changed: a value outside its bounds is moved, a NaN stays NaN (NaN − NaN ≠ 0),
+        # ±inf is moved, so the count is 0 exactly when every value is finite and inside (the
+        # fault tests below are strict: q > upper, |dq| > vmax). The rows are the backend's
+        # ``stacked`` buffer itself when it has one (no copy), else a copy of the three arrays.
+        self._joint_rows = np.zeros((3, n))
         self._stacked_for: tuple[object, ...] = ()
-        self._stacked_ok = False
-        self._clamped = np.zeros((4, n))
-        # The age row has no lower bound; the most negative float rather than −inf, so that
-        # an age of −inf is moved (and counted) without an inf − inf.
-        self._screen_lower = np.vstack([self._lower, -self._vmax, -self._tmax,
-                                        np.full(n, -sys.float_info.max)])
-        self._screen_upper = np.vstack([self._upper, self._vmax, self._tmax,
-                                        np.full(n, spec.state_timeout_ms / 1000.0)])
+        self._rows: np.ndarray = self._joint_rows
+        self._clamped = np.zeros((3, n))
+        self._screen_lower = np.vstack([self._lower, -self._vmax, -self._tmax])
+        self._screen_upper = np.vstack([self._upper, self._vmax, self._tmax])
         self._max_xy2 = (
             None if spec.max_tilt is None else (1.0 - math.cos(min(spec.max_tilt, math.pi))) / 2
         )
@@ -152,39 +147,40 @@ class SafetyMonitor:
 
     def _screen(self, time: float, s: HardwareState) -> bool:
         """True when every joint is finite and inside every bound (no allocation)."""
-        v = self._values
         p, dq, tau, stacked = s.position, s.velocity, s.effort, s.stacked
         bound = self._stacked_for
         if not bound or p is not bound[0] or dq is not bound[1] or tau is not bound[2] \
                 or stacked is not bound[3]:
             self._bind(p, dq, tau, stacked)
-        if self._stacked_ok and stacked is not None:
-            np.copyto(self._joint_rows, stacked)
-        else:
-            np.copyto(v[0], p)
-            np.copyto(v[1], dq)
-            np.copyto(v[2], tau)
-        if len(s.last_update) == len(p):
-            # A 0-d array rather than the float: numpy converts a Python scalar per call.
-            self._now[()] = time
-            np.subtract(self._now, s.last_update, out=self._age)
-        else:
-            self._age.fill(0.0)
+        rows = self._rows
+        if rows is self._joint_rows:
+            np.copyto(rows[0], p)
+            np.copyto(rows[1], dq)
+            np.copyto(rows[2], tau)
         c = self._clamped
-        np.maximum(v, self._screen_lower, out=c)
+        np.maximum(rows, self._screen_lower, out=c)
         np.minimum(c, self._screen_upper, out=c)
-        np.subtract(c, v, out=c)
-        return not _count_nonzero(c)
+        np.subtract(c, rows, out=c)
+        if _count_nonzero(c):
+            return False
+        ages = s.last_update
+        if len(ages) != len(p) or not len(ages):
+            return True  # no per-joint time (a simulation reads every joint every tick)
+        # Stale when time − last_update > timeout for some joint; the subtraction is monotone,
+        # so the oldest joint decides. A NaN time propagates and is sent to _classify.
+        return time - float(_min_reduce(ages)) <= self._timeout
 
     def _bind(self, p: np.ndarray, dq: np.ndarray, tau: np.ndarray,
               stacked: np.ndarray | None) -> None:
-        """Whether ``stacked``'s rows are exactly q, dq, tau (checked when the arrays change)."""
+        """Screen ``stacked`` itself when its rows are exactly q, dq, tau (checked when the
+        arrays change), else copies of the three."""
         self._stacked_for = (p, dq, tau, stacked)
-        self._stacked_ok = stacked is not None and stacked.shape == (3, len(p)) and all(
+        ok = stacked is not None and stacked.shape == (3, len(p)) and all(
             a.shape == row.shape and a.strides == row.strides
             and a.__array_interface__["data"][0] == row.__array_interface__["data"][0]
             for a, row in zip((p, dq, tau), stacked, strict=True)
         )
+        self._rows = stacked if ok and stacked is not None else self._joint_rows
 
     def _faults(self, time: float, s: HardwareState, commands_finite: bool) -> list[Fault]:
         if (

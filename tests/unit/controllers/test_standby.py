@@ -166,6 +166,30 @@ def test_holds_the_last_pose_at_target_gains_after_the_sequence(rig: Rig) -> Non
     assert controller.segment == len(DURATIONS) - 1
 
 
+def test_while_holding_the_whole_command_is_rewritten_every_tick(rig: Rig) -> None:
+    add_standby(rig)
+    start(rig)
+    rig.update_at(T_ACTIVATE + 3.5)  # finished: holding
+    held = rig.commands.copy()
+    rig.commands[:] = 7.0  # anything that wrote the table between ticks is undone
+    rig.update_at(T_ACTIVATE + 3.502)
+    np.testing.assert_array_equal(rig.commands, held)
+    np.testing.assert_allclose(held[:, POSITION], POSE_1)
+    assert not held[:, [VELOCITY, EFFORT]].any()
+
+
+def test_state_is_published_at_state_publish_rate_while_holding(rig: Rig) -> None:
+    add_standby(rig, state_publish_rate=50.0)
+    log = StateLog(rig)
+    start(rig)
+    rig.update_at(T_ACTIVATE + 3.5)
+    assert log.last.is_finished
+    before = len(log.messages)
+    rig.step(250)  # 0.5 s of holding at 500 Hz
+    assert 24 <= len(log.messages) - before <= 26
+    assert all(m.is_finished and m.progress == 1.0 for m in log.messages[before:])
+
+
 def test_a_single_segment_sequence_goes_from_captured_to_its_pose(rig: Rig) -> None:
     add_standby(rig, segment_durations=[2.0], pose_segment_1=None, pose_segment_0=POSE_1.tolist())
     start(rig)

@@ -53,4 +53,4 @@ def test_read_fills_the_state_with_what_mujoco_holds() -> None:
     assert s.stacked is not None and np.array_equal(s.stacked[1], s.velocity)
     assert np.array_equal(s.imu_angular_velocity, d.sensordata[4:7])  # bar_lite's gyro
     assert np.array_equal(s.imu_linear_acceleration, d.sensordata[7:10])
-    assert np.all(s.last_update == 0.25)
+    assert len(s.last_update) == 0  # every joint is read every tick: none can be stale

@@ -60,9 +60,9 @@ def test_the_screen_passes_a_state_exactly_when_classify_finds_no_fault(
         state.last_update[i] = now - age
     passed = monitor._screen(now, state)
     faults = monitor._classify(now, state, True)
-    # NaN ages are no fault (classify is the judge) but the screen sends them to it.
-    ages_finite = all(math.isfinite(now - (now - age)) for *_, age in joints)
-    if ages_finite:
+    # A NaN time is no fault (classify is the judge) but the screen sends it to classify;
+    # an age of ±inf (a last update at ∓inf) is judged the same by both.
+    if all(not math.isnan(now - age) for *_, age in joints):
         assert passed == (not faults), (joints, faults)
     else:
         assert not passed
