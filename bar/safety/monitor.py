@@ -13,7 +13,6 @@ published on ``/safety_status`` when it changes and at ``publish_rate_hz`` other
 from __future__ import annotations
 
 import math
-import sys
 from collections.abc import Sequence
 from typing import Protocol
 
