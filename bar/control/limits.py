@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bar.control.interfaces import DAMPING, EFFORT, POSITION, STIFFNESS, VELOCITY
+from bar.fast_numpy import dot
 
 
 @dataclass(frozen=True, slots=True)
@@ -61,7 +62,7 @@ class CommandLimiter:
         # The dot product of the table with itself is NaN or inf when any value is (one BLAS
         # call, cheaper than a sum's reduction); huge finite values overflow it too, and the
         # slow path below tells those apart.
-        total = float(np.dot(flat, flat)) if flat is not None else float(np.sum(commands))
+        total = float(dot(flat, flat)) if flat is not None else float(np.sum(commands))
         finite = math.isfinite(total)
         if not finite:
             bad = ~np.isfinite(commands).all(axis=1)

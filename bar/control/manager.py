@@ -58,6 +58,7 @@ from bar.control.switching import (
     rate_divisor,
 )
 from bar.errors import BarError
+from bar.fast_numpy import copyto
 from bar.transport import Bus
 
 log = logging.getLogger(__name__)
@@ -143,12 +144,12 @@ class ControllerManager:
                 or stacked is not bound[3]:
             self._bind_read(p, v, e, stacked)
         if self._read_all is not None:
-            np.copyto(self.table.states, self._read_all)
+            copyto(self.table.states, self._read_all)
         else:
             pos, vel, eff = self._state_columns
-            np.copyto(pos, p)
-            np.copyto(vel, v)
-            np.copyto(eff, e)
+            copyto(pos, p)
+            copyto(vel, v)
+            copyto(eff, e)
 
     def _bind_read(self, p: NDArray[np.float64], v: NDArray[np.float64],
                    e: NDArray[np.float64], stacked: NDArray[np.float64] | None) -> None:

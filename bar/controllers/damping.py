@@ -14,6 +14,7 @@ from pydantic import Field
 from bar.control import DAMPING, POSITION, ControllerKind, ReturnType
 from bar.controllers.mode_controller import ModeController
 from bar.controllers.params import ControllerParams
+from bar.fast_numpy import copyto
 
 
 class DampingParams(ControllerParams):
@@ -63,5 +64,5 @@ class DampingController(ModeController):
         return ReturnType.OK
 
     def update(self, time: float, period: float) -> ReturnType:
-        np.copyto(self.command, self._row)
+        copyto(self.command, self._row)
         return ReturnType.OK

@@ -22,6 +22,7 @@ from pydantic import Field, model_validator
 from bar.control import DAMPING, POSITION, STIFFNESS, ControllerKind, ReturnType
 from bar.controllers.mode_controller import ModeController
 from bar.controllers.params import ControllerParams
+from bar.fast_numpy import copyto
 from bar.msgs import Header, StandbyState
 from bar.topics import CONTROLLER_STATE
 
@@ -167,7 +168,7 @@ class StandbyController(ModeController):
         if self.is_finished:
             # Holding the last pose at full gains: the whole command at once, rewritten
             # every tick as the damping controller does (one call, not three).
-            np.copyto(self.command, self._hold)
+            copyto(self.command, self._hold)
             if time >= self._next_publish:
                 self._next_publish = time + self._publish_every
                 self._publish(time)
@@ -182,7 +183,7 @@ class StandbyController(ModeController):
             changed = True
         position = self._position
         if elapsed >= self.total:
-            np.copyto(position, self.poses[-1])
+            copyto(position, self.poses[-1])
             changed |= not self.is_finished
             self.is_finished = True
         else:

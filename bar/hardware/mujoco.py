@@ -34,17 +34,13 @@ from numpy.typing import NDArray
 from bar.control.interfaces import DAMPING, EFFORT, POSITION, STIFFNESS, VELOCITY
 from bar.control.limits import JointLimits
 from bar.errors import HardwareError
+from bar.fast_numpy import copyto, count_nonzero
 from bar.hardware.base import HardwareState
 from bar.hardware.mujoco_base import BaseWatch
 from bar.hardware.mujoco_gather import Gather, gatherer
 from bar.hardware.mujoco_imu import find_imu, level_mount
 from bar.hardware.mujoco_model import ModelError, load_model
 from bar.hardware.piano_sensor import KeyboardSensor
-
-try:  # numpy's C function; np.count_nonzero wraps it in Python (a fifth of a µs per call)
-    from numpy._core.multiarray import count_nonzero as _count_nonzero
-except ImportError:  # pragma: no cover - another numpy layout
-    _count_nonzero = np.count_nonzero
 
 log = logging.getLogger(__name__)
 
@@ -303,9 +299,9 @@ class MujocoHardware:
             self._bind_write(commands)
         changed = self._write_changed
         np.not_equal(commands, self._written, out=changed)
-        if not _count_nonzero(changed):
+        if not count_nonzero(changed):
             return
-        np.copyto(self._written, commands)
+        copyto(self._written, commands)
         kp, kd, q, dq, tau = self._write_views
         ctrl, scratch = self._ctrl, self._scratch
         # One-dimensional column views: numpy runs each in one inner loop, where an (n, 2)

@@ -19,16 +19,13 @@ from typing import Protocol
 import numpy as np
 
 from bar.control import JointLimits
+from bar.fast_numpy import copyto, count_nonzero
 from bar.hardware.base import HardwareState
 from bar.msgs import Fault, FaultKind, Header, SafetyStatus
 from bar.safety.spec import SafetySpec
 from bar.topics import SAFETY_STATUS
 from bar.transport import Bus
 
-try:  # numpy's C function; np.count_nonzero wraps it in Python (a fifth of a µs per call)
-    from numpy._core.multiarray import count_nonzero as _count_nonzero
-except ImportError:  # pragma: no cover - another numpy layout
-    _count_nonzero = np.count_nonzero
 _min_reduce = np.minimum.reduce
 
 
@@ -153,14 +150,14 @@ class SafetyMonitor:
             self._bind(p, dq, tau, stacked)
         rows = self._rows
         if rows is self._joint_rows:
-            np.copyto(rows[0], p)
-            np.copyto(rows[1], dq)
-            np.copyto(rows[2], tau)
+            copyto(rows[0], p)
+            copyto(rows[1], dq)
+            copyto(rows[2], tau)
         c = self._clamped
         np.maximum(rows, self._screen_lower, out=c)
         np.minimum(c, self._screen_upper, out=c)
         np.subtract(c, rows, out=c)
-        if _count_nonzero(c):
+        if count_nonzero(c):
             return False
         ages = s.last_update
         if len(ages) != len(p) or not len(ages):
@@ -186,7 +183,7 @@ class SafetyMonitor:
             self._screen(time, s)
             and commands_finite
             and not self.injected
-            and not (self.spec.motor_faults and _count_nonzero(s.motor_fault))
+            and not (self.spec.motor_faults and count_nonzero(s.motor_fault))
             and not self._tilted(s)
             and not (self._base is not None and (self._base.fall or self._base.free_fall))
         ):

@@ -23,7 +23,7 @@ BAR = Path(__file__).resolve().parents[2] / "bar"
 
 LAYERS: list[set[str]] = [
     # base modules at bar/ top level: each imports only other base modules
-    {"errors", "msgs", "qos", "spec", "suggest", "topics", "version"},
+    {"errors", "fast_numpy", "msgs", "qos", "spec", "suggest", "topics", "version"},
     {"files"},  # reading a file a person wrote: YAML with positions, located schema errors
     {"transport"},
     {"control"},
