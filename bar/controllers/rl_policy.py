@@ -27,6 +27,7 @@ from pydantic import Field
 from bar.control import DAMPING, POSITION, STIFFNESS, VELOCITY, ControllerKind, ReturnType
 from bar.controllers.mode_controller import ModeController
 from bar.controllers.params import ControllerParams
+from bar.fast_numpy import copyto
 from bar.msgs import Imu, Twist
 from bar.policy import ConstantHoldPolicy, Policy
 from bar.policy.base_state import BaseState, base_state_source, missing_base_state
@@ -234,7 +235,7 @@ class RLPolicyController(ModeController):
                                missing_base_state(self.params.base_state_topic))
                 return ReturnType.ERROR
             engine.reset()
-            np.copyto(self._row_position, engine.target_position)
+            copyto(self._row_position, engine.target_position)
             self._state_columns()
         return ReturnType.OK
 
@@ -264,8 +265,8 @@ class RLPolicyController(ModeController):
             action = self.policy.act(self.observation)
             np.multiply(self.action_scale, action, out=self._scratch)
             self._scratch += self.default_position
-            np.copyto(self._row_position, self._scratch)
-            np.copyto(self.command, self._row)
+            copyto(self._row_position, self._scratch)
+            copyto(self.command, self._row)
             return ReturnType.OK
         tick = self._tick
         self._tick = tick + 1
@@ -277,21 +278,21 @@ class RLPolicyController(ModeController):
             frame = engine.frame
             imu = self.imu.read()
             if imu is not None:
-                np.copyto(frame.orientation, imu.orientation)
-                np.copyto(frame.angular_velocity, imu.angular_velocity)
+                copyto(frame.orientation, imu.orientation)
+                copyto(frame.angular_velocity, imu.angular_velocity)
             command = self.velocity_command.read()
             if command is not None:
                 command_of(command, frame.velocity_command)
             if engine.needs_base_velocity:
                 base = self.base_state.read()
                 if base is not None:
-                    np.copyto(frame.base_linear_velocity, base.linear_velocity)
+                    copyto(frame.base_linear_velocity, base.linear_velocity)
             target = engine.step(time - self._t0)
             if target is None:
                 self.failure = (f"{self.name}: the policy returned a non-finite action at "
                                 f"t = {time:.3f} s; not written")
                 self.log.error("%s", self.failure)
                 return ReturnType.ERROR
-            np.copyto(self._row_position, target)
-        np.copyto(self.command, self._row)
+            copyto(self._row_position, target)
+        copyto(self.command, self._row)
         return ReturnType.OK

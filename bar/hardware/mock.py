@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 from pydantic import Field
 
 from bar.control.limits import JointLimits
+from bar.fast_numpy import copyto
 from bar.hardware.base import HardwareState
 from bar.hardware.mit_law import mit_torque
 from bar.spec import StrictSpec
@@ -91,14 +92,14 @@ class MockHardware:
         if self.silent:
             return
         s = self.state
-        np.copyto(s.position, self.q)
-        np.copyto(s.velocity, self.dq)
-        np.copyto(s.effort, self.tau)
+        copyto(s.position, self.q)
+        copyto(s.velocity, self.dq)
+        copyto(s.effort, self.tau)
         s.last_update.fill(time)
 
     def write(self, commands: NDArray[np.float64], time: float) -> None:
         """Latch the commands for the next ``step``."""
-        np.copyto(self.commands, commands)
+        copyto(self.commands, commands)
 
     def step(self, period: float) -> None:
         """Integrate ``period`` seconds under the latched commands."""

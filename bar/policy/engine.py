@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from bar.fast_numpy import copyto, dot
 from bar.policy.errors import PolicyError
 from bar.policy.metadata import PolicyMetadata
 from bar.policy.observation import ObservationPacker, packed_frame
@@ -156,8 +157,8 @@ class PolicyEngine:
         """
         frame = self.frame
         if self._identity:
-            np.copyto(frame.position, position)
-            np.copyto(frame.velocity, velocity)
+            copyto(frame.position, position)
+            copyto(frame.velocity, velocity)
         else:
             position.take(self.target_to_policy, None, frame.position, "clip")
             velocity.take(self.target_to_policy, None, frame.velocity, "clip")
@@ -189,10 +190,9 @@ class PolicyEngine:
         # The finite check of the bound action: a dot with ones into a 0-d array sums it
         # (NaN and ±inf carry through) allocating nothing; np.add.reduce allocates its
         # reduction machinery (~0.9 kB) and costs ~2 µs more.
-        dot = np.dot
         ones = np.ones(len(action), dtype=np.float32)
         sum_out = np.zeros((), dtype=np.float32)
-        copyto, multiply, add = np.copyto, np.multiply, np.add
+        multiply, add = np.multiply, np.add
         maximum, minimum = np.maximum, np.minimum
 
         def step(time: float) -> F64 | None:

@@ -16,6 +16,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from bar.fast_numpy import copyto
 from bar.policy.errors import PolicyError
 from bar.policy.metadata import ObservationTermSpec
 from bar.policy.terms import (
@@ -175,7 +176,7 @@ class ObservationPacker:
         current = self._current
         shift = None if self._plain else self._shift_history
         subtract, maximum, minimum = np.subtract, np.maximum, np.minimum
-        multiply, copyto = np.multiply, np.copyto
+        multiply = np.multiply
 
         def pack() -> None:
             take(index, None, work, "clip")  # mode: see PolicyEngine.set_state
@@ -228,8 +229,8 @@ class ObservationPacker:
         Three calls whatever the terms: stage the previous output and ``values`` (default
         the current vector), gather the new output from the stage.
         """
-        np.copyto(self._stage_previous, self._output_flat)
-        np.copyto(self._stage_current, self._current if values is None else values)
+        copyto(self._stage_previous, self._output_flat)
+        copyto(self._stage_current, self._current if values is None else values)
         self._stage.take(self._fill if self._fresh else self._shift, None, self._output_flat,
                          "clip")
         self._fresh = False
