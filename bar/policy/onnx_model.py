@@ -52,35 +52,34 @@ class TensorInfo:
 
 
 def graph_signature(path: str | Path) -> tuple[list[TensorInfo], list[TensorInfo]]:
-    """Inputs and outputs from the ONNX graph alone (no weights read, no session)."""
-    import onnx
+    """Inputs and outputs from the ONNX graph alone (no weights read, no session, and no
+    ``onnx`` import: :mod:`bar.policy.onnx_wire`)."""
+    from bar.policy.onnx_wire import read_signature
 
     unreadable = regular_file_problem(path)
     if unreadable:
         raise PolicyError(f"cannot read the policy file {path}: {unreadable}")
     try:
-        model = onnx.load(str(path), load_external_data=False)
-    except Exception as exc:  # protobuf's DecodeError and friends: a corrupted file
+        inputs, outputs = read_signature(path)
+    except Exception as exc:  # a corrupted or truncated file
         raise PolicyError(f"{path} is not a readable ONNX model (corrupted or truncated?): "
                           f"{type(exc).__name__}: {exc}") from None
-    initializers = {i.name for i in model.graph.initializer}
 
-    def info(value: onnx.ValueInfoProto) -> TensorInfo:
-        t = value.type.tensor_type
-        dims: list[int | str | None] = []
-        for d in t.shape.dim:
-            if d.HasField("dim_value"):
-                dims.append(int(d.dim_value))
-            elif d.HasField("dim_param"):
-                dims.append(d.dim_param)
-            else:
-                dims.append(None)
-        dtype = onnx.helper.tensor_dtype_to_np_dtype(t.elem_type).name if t.elem_type else "?"
-        return TensorInfo(value.name, dtype, tuple(dims))
+    def info(name: str, elem_type: int, dims: list[int | str | None]) -> TensorInfo:
+        return TensorInfo(name, ELEMENT_TYPES.get(elem_type, "?") if elem_type else "?",
+                          tuple(dims))
 
-    inputs = [info(v) for v in model.graph.input if v.name not in initializers]
-    outputs = [info(v) for v in model.graph.output]
-    return inputs, outputs
+    return [info(*v) for v in inputs], [info(*v) for v in outputs]
+
+
+ELEMENT_TYPES = {
+    1: "float32", 2: "uint8", 3: "int8", 4: "uint16", 5: "int16", 6: "int32", 7: "int64",
+    8: "object", 9: "bool", 10: "float16", 11: "float64", 12: "uint32", 13: "uint64",
+    14: "complex64", 15: "complex128", 16: "bfloat16", 17: "float8_e4m3fn",
+    18: "float8_e4m3fnuz", 19: "float8_e5m2", 20: "float8_e5m2fnuz", 21: "uint4", 22: "int4",
+    23: "float4_e2m1fn",
+}
+"""ONNX ``TensorProto.DataType`` → the numpy dtype name ``onnx.helper`` gives it."""
 
 
 def signature_problems(

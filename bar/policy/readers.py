@@ -85,11 +85,11 @@ class MetadataReading:
 
 
 def read_onnx_props(path: str | Path) -> dict[str, str]:
-    """The ``metadata_props`` of an ONNX file (weights in external data are not read)."""
-    import onnx
+    """The ``metadata_props`` of an ONNX file, without the ``onnx`` package or parsing the
+    graph (:mod:`bar.policy.onnx_wire`)."""
+    from bar.policy.onnx_wire import read_onnx_props as read
 
-    model = onnx.load(str(path), load_external_data=False)
-    return {p.key: p.value for p in model.metadata_props}
+    return read(path)
 
 
 def read_props(props: Mapping[str, str]) -> MetadataReading:
