@@ -45,12 +45,13 @@ def test_bar_help_imports_no_heavy_library_and_not_numpy() -> None:
     assert not modules & {*HEAVY, "numpy", "pydantic"}, modules & {*HEAVY, "numpy", "pydantic"}
 
 
-def test_bar_validate_imports_neither_onnxruntime_zenoh_nor_matplotlib() -> None:
+def test_bar_validate_imports_neither_onnx_onnxruntime_zenoh_nor_matplotlib() -> None:
     # mujoco is imported here because validating a MuJoCo robot compiles its model; the
-    # robot files of other hardware do not import it (below).
+    # robot files of other hardware do not import it (below). bar_lite's policy is checked
+    # (metadata, inputs, outputs) without the onnx package (bar/policy/onnx_wire.py).
     code, modules = imported_by("validate", "configs/bar_lite.yaml")
     assert code == 0
-    assert not modules & {"onnxruntime", "zenoh", "matplotlib"}
+    assert not modules & {"onnx", "onnxruntime", "zenoh", "matplotlib"}
 
 
 def test_bar_validate_of_a_can_robot_does_not_import_mujoco() -> None:
