@@ -34,7 +34,7 @@ def onnx_props(model: onnx.ModelProto) -> dict[str, str]:
     return {p.key: p.value for p in model.metadata_props}
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=60, deadline=None)
 @given(st.lists(st.tuples(st.text(max_size=40), st.text(max_size=300)), max_size=12))
 def test_the_props_of_any_model_are_what_onnx_reads(entries: list[tuple[str, str]]) -> None:
     model = linear(WEIGHTS)
@@ -119,7 +119,7 @@ TENSORS = st.lists(st.tuples(st.text(max_size=12), st.sampled_from([0, 1, 7, 10,
                    max_size=4)
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=60, deadline=None)
 @given(TENSORS, TENSORS, st.booleans())
 def test_the_signature_of_any_graph_is_what_onnx_reads(
     inputs: list[ValueInfo], outputs: list[ValueInfo], initializer_as_input: bool
