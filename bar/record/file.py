@@ -21,6 +21,7 @@ import numpy as np
 from mcap.writer import Writer
 
 from bar.msgs import Imu
+from bar.record.cdr_fast import Ros2Encoders
 from bar.record.frames import BodyFrames
 from bar.record.reader import TIME_METADATA
 from bar.record.ros2_msgdefs import MSGDEFS
@@ -28,8 +29,6 @@ from bar.record.ros2_types import (
     TF_TYPE,
     CdrEncoders,
     Ros2TypesUnavailable,
-    imu_transform,
-    ros2_message,
     stamp_ns,
 )
 from bar.record.scene import INSTALL_HINT as SCENE_HINT
@@ -65,11 +64,13 @@ class RecordingFile:
     ``cdr``/``scene`` False leave those out even when the extras import (the recording
     process said they do not); ``model`` is the MuJoCo model (None on hardware): its bodies
     are the tf frames and its geoms the scene, stamped ``scene_t`` (stack seconds).
+    ``fast_cdr`` False encodes every ROS 2 message with mcap-ros2-support's generic encoder
+    instead of :mod:`bar.record.cdr_fast`'s (the same bytes, slower: for comparisons).
     """
 
     def __init__(self, stream: IO[bytes], path: str | Path, epoch_ns: int,
                  metadata: dict[str, str], model: Any = None, scene_t: float = 0.0,
-                 cdr: bool = True, scene: bool = True) -> None:
+                 cdr: bool = True, scene: bool = True, fast_cdr: bool = True) -> None:
         self.path = Path(path)
         self.epoch_ns = epoch_ns
         self.error = ""
@@ -82,13 +83,14 @@ class RecordingFile:
         self._stream = stream
         self._channels: dict[str, int] = {}
         self._schema_ids: dict[str, int] = {}
-        self._cdr: CdrEncoders | None = None
+        self._cdr: Ros2Encoders | None = None
         if cdr:
             with contextlib.suppress(Ros2TypesUnavailable):
-                self._cdr = CdrEncoders()
+                self._cdr = Ros2Encoders(CdrEncoders(), fast=fast_cdr)
         if self._cdr is None:
             self.notes.append(ROS2_NOTE)
         self.frames = BodyFrames(model) if model is not None else None
+        self._pairs: dict[str, list[tuple[str, str]]] = {}
         self._closed = False
         self._writer = Writer(stream)
         try:
@@ -128,12 +130,12 @@ class RecordingFile:
         ns = stamp_ns(t, self.epoch_ns)
         try:
             if self._cdr is not None:
-                typed = ros2_message(msg, self.epoch_ns)
+                typed = self._cdr.message(msg, self.epoch_ns)
                 if typed is not None:
                     self._typed(topic, ns, *typed)
                     if imu_tf and isinstance(msg, Imu):
                         self._typed(TF.name, ns, TF_TYPE,
-                                    {"transforms": [imu_transform(msg, self.epoch_ns)]})
+                                    self._cdr.imu_transform(msg, self.epoch_ns))
                     return
             schema = SCHEMA_OF.get(type(msg))
             if schema is not None:
@@ -153,15 +155,18 @@ class RecordingFile:
         if not bodies:
             return
         ns = stamp_ns(t, self.epoch_ns)
+        pairs = self._pairs.get(topic)
+        if pairs is None:
+            pairs = self._pairs[topic] = frames.pairs(bodies)
         try:
-            self._typed(topic, ns, TF_TYPE, frames.transforms((xpos, xquat), bodies, ns))
+            self._typed(topic, ns, TF_TYPE, self._cdr.transforms(
+                pairs, ns, *frames.relative((xpos, xquat), bodies)))
         except OSError as exc:
             self._failed(exc)
 
-    def _typed(self, topic: str, ns: int, ros_type: str, message: dict[str, Any]) -> None:
-        assert self._cdr is not None
+    def _typed(self, topic: str, ns: int, ros_type: str, data: bytes) -> None:
         channel = self._channel(topic, ros_type, "ros2msg", MSGDEFS[ros_type].encode(), "cdr")
-        self._add(topic, ns, channel, self._cdr.encode(ros_type, message))
+        self._add(topic, ns, channel, data)
 
     def _channel(self, topic: str, schema_name: str, schema_encoding: str, data: bytes,
                  message_encoding: str) -> int:

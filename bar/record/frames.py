@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from bar.record.ros2_types import ros_stamp
+from bar.record.ros2_types import tf_message
 
 
 def body_names(model: Any) -> list[str]:
@@ -36,46 +36,71 @@ class BodyFrames:
         bodies = range(1, model.nbody)
         self.moving = [b for b in bodies if model.body_jntnum[b]]
         self.fixed = [b for b in bodies if not model.body_jntnum[b]]
+        self._index: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray]] = {}
+
+    def _indices(self, bodies: list[int]) -> tuple[np.ndarray, np.ndarray]:
+        """(bodies, their parents) as index arrays, made once per list of bodies."""
+        key = tuple(bodies)
+        found = self._index.get(key)
+        if found is None:
+            found = self._index[key] = (np.asarray(bodies, dtype=int),
+                                        np.asarray([self.parents[b] for b in bodies],
+                                                   dtype=int))
+        return found
 
     @staticmethod
     def snapshot(data: Any) -> tuple[np.ndarray, np.ndarray]:
         """Copies of the world poses (xpos, xquat): cheap, and safe to read later."""
         return data.xpos.copy(), data.xquat.copy()
 
-    def transforms(self, poses: tuple[np.ndarray, np.ndarray], bodies: list[int],
-                   ns: int) -> dict[str, Any]:
-        """A tf2_msgs/TFMessage dict: ``bodies`` in their parents, stamped ``ns``.
+    def pairs(self, bodies: list[int]) -> list[tuple[str, str]]:
+        """(parent frame, child frame) of each of ``bodies``."""
+        return [(self.names[self.parents[b]], self.names[b]) for b in bodies]
 
-        Computed for all ``bodies`` at once (numpy over arrays, not per body): this runs at
-        the recording's rate.
+    def relative(self, poses: tuple[np.ndarray, np.ndarray],
+                 bodies: list[int]) -> tuple[np.ndarray, np.ndarray]:
+        """(translation n × 3, rotation n × 4 as w x y z) of ``bodies`` in their parents.
+
+        Both are sums of products, computed as matrix products over the outer products of
+        their factors: a handful of numpy calls for all bodies at once, not dozens (this
+        runs at the recording's rate).
         """
         xpos, xquat = poses
-        child = np.asarray(bodies, dtype=int)
-        parent = np.asarray([self.parents[b] for b in bodies], dtype=int)
-        qp = xquat[parent]
-        w, x, y, z = qp.T
-        # R_parentᵀ (x_body - x_parent), with R from the parent's unit quaternion.
-        rot = np.stack([
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-        ], -2)
-        translation = np.einsum("nji,nj->ni", rot, xpos[child] - xpos[parent]).tolist()
-        rotation = _quat_mul(qp * np.array([1.0, -1.0, -1.0, -1.0]), xquat[child]).tolist()
-        stamp = ros_stamp(ns)
-        return {"transforms": [
-            {"header": {"stamp": stamp, "frame_id": self.names[p]},
-             "child_frame_id": self.names[b],
-             "transform": {"translation": {"x": tx, "y": ty, "z": tz},
-                           "rotation": {"x": qx, "y": qy, "z": qz, "w": qw}}}
-            for b, p, (tx, ty, tz), (qw, qx, qy, qz)
-            in zip(bodies, parent.tolist(), translation, rotation, strict=True)]}
+        child, parent = self._indices(bodies)
+        n = len(child)
+        qp, qc, d = xquat[parent], xquat[child], xpos[child] - xpos[parent]
+        qq = (qp[:, :, None] * qp[:, None, :]).reshape(n, 16, 1)
+        translation = d + (qq * d[:, None, :]).reshape(n, 48) @ _ROTATE_BACK
+        rotation = (qp[:, :, None] * qc[:, None, :]).reshape(n, 16) @ _CONJUGATE_TIMES
+        return translation, rotation
+
+    def transforms(self, poses: tuple[np.ndarray, np.ndarray], bodies: list[int],
+                   ns: int) -> dict[str, Any]:
+        """A tf2_msgs/TFMessage dict: ``bodies`` in their parents, stamped ``ns``."""
+        return tf_message(self.pairs(bodies), ns, *self.relative(poses, bodies))
 
 
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise Hamilton products of (w, x, y, z) quaternions."""
-    aw, ax, ay, az = a.T
-    bw, bx, by, bz = b.T
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw],
-                    -1)
+def _tensor(shape: tuple[int, ...], terms: str) -> np.ndarray:
+    """A coefficient array from terms ``"+2 x y dy tx"`` (coefficient, then the factors'
+    names, the output's last): quaternion components w x y z, vector components dx dy dz,
+    outputs tx ty tz (a vector) or rw rx ry rz (a quaternion)."""
+    index = {"w": 0, "x": 1, "y": 2, "z": 3, "dx": 0, "dy": 1, "dz": 2, "tx": 0, "ty": 1,
+             "tz": 2, "rw": 0, "rx": 1, "ry": 2, "rz": 3, "bw": 0, "bx": 1, "by": 2, "bz": 3}
+    out = np.zeros(shape)
+    for term in terms.split(","):
+        coefficient, *names = term.split()
+        out[tuple(index[n] for n in names)] += float(coefficient)
+    return out.reshape(-1, shape[-1])
+
+
+_ROTATE_BACK = _tensor((4, 4, 3, 3), (
+    "-2 y y dx tx, -2 z z dx tx, 2 x y dy tx, 2 z w dy tx, 2 x z dz tx, -2 y w dz tx,"
+    "2 x y dx ty, -2 z w dx ty, -2 x x dy ty, -2 z z dy ty, 2 y z dz ty, 2 x w dz ty,"
+    "2 x z dx tz, 2 y w dx tz, 2 y z dy tz, -2 x w dy tz, -2 x x dz tz, -2 y y dz tz"))
+"""R(q)ᵀ d − d as a linear map of the products q_j q_k d_l (R from a unit quaternion q)."""
+_CONJUGATE_TIMES = _tensor((4, 4, 4), (
+    "1 w bw rw, 1 x bx rw, 1 y by rw, 1 z bz rw,"
+    "1 w bx rx, -1 x bw rx, -1 y bz rx, 1 z by rx,"
+    "1 w by ry, 1 x bz ry, -1 y bw ry, -1 z bx ry,"
+    "1 w bz rz, -1 x by rz, 1 y bx rz, -1 z bw rz"))
+"""The Hamilton product q⁻¹ b (q a unit quaternion) as a linear map of the products q_i b_j."""

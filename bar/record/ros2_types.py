@@ -15,7 +15,7 @@ stack's clock read 0) plus the bar header's stack time.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -116,6 +116,20 @@ def imu_transform(msg: Imu, epoch_ns: int, parent: str = "world") -> dict[str, A
             "child_frame_id": msg.header.frame_id or IMU_FRAME,
             "transform": {"translation": {"x": 0.0, "y": 0.0, "z": 0.0},
                           "rotation": {"x": x, "y": y, "z": z, "w": w}}}
+
+
+def tf_message(pairs: Sequence[tuple[str, str]], ns: int, translation: np.ndarray,
+               rotation: np.ndarray) -> dict[str, Any]:
+    """A tf2_msgs/TFMessage dict: ``pairs`` (parent, child frame) at ``translation`` (n × 3)
+    and ``rotation`` (n × 4, a quaternion w, x, y, z as MuJoCo has it), stamped ``ns``."""
+    stamp = ros_stamp(ns)
+    return {"transforms": [
+        {"header": {"stamp": stamp, "frame_id": parent}, "child_frame_id": child,
+         "transform": {"translation": {"x": tx, "y": ty, "z": tz},
+                       "rotation": {"x": qx, "y": qy, "z": qz, "w": qw}}}
+        for (parent, child), (tx, ty, tz), (qw, qx, qy, qz)
+        in zip(pairs, np.asarray(translation, dtype=float).tolist(),
+               np.asarray(rotation, dtype=float).tolist(), strict=True)]}
 
 
 class CdrEncoders:

@@ -10,6 +10,8 @@ import json
 import math
 from typing import Any
 
+import numpy as np
+
 from bar.msgs import ControlMode, Imu, JointState, MITCommand, SafetyStatus, StandbyState
 
 TIME = {
@@ -77,7 +79,13 @@ def _num(x: float) -> float | None:
 
 
 def _list(values: Any) -> list[float | None]:
-    return [_num(float(v)) for v in values]
+    array = np.asarray(values, dtype=float)
+    if array.ndim != 1:  # not a vector: what float() makes of each element, or its error
+        return [_num(float(v)) for v in values]
+    out: list[float | None] = array.tolist()  # one call, not one float() per number
+    if not np.isfinite(array).all():
+        out = [_num(v) for v in array.tolist()]
+    return out
 
 
 def to_json(msg: Any, epoch_ns: int = 0) -> dict[str, Any]:
