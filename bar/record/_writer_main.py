@@ -47,7 +47,7 @@ class _Writer:
         self.file = RecordingFile(os.fdopen(stream_fd, "wb"), setup["path"], setup["epoch_ns"],
                                   setup["metadata"], model=setup["model"],
                                   scene_t=setup["scene_t"], cdr=setup["cdr"],
-                                  scene=setup["scene"])
+                                  scene=setup["scene"], fast_cdr=setup.get("fast_cdr", True))
         self._reported = ""
         self._report()
 

@@ -30,6 +30,7 @@ from typing import Any
 
 from bar.errors import BarError
 from bar.msgs import ControlMode, Imu, JointState
+from bar.record.cdr_fast import Ros2Encoders
 from bar.record.frames import BodyFrames
 from bar.record.ros2_msgdefs import MSGDEFS
 from bar.record.ros2_types import (
@@ -37,7 +38,6 @@ from bar.record.ros2_types import (
     TF_TYPE,
     CdrEncoders,
     Ros2TypesUnavailable,
-    ros2_message,
 )
 from bar.record.scene import SceneUnavailable, scene_schema, scene_update
 from bar.record.schemas import SCHEMA_OF, SCHEMAS, encode
@@ -97,7 +97,7 @@ class LiveServer:
         self._latest: dict[str, Any] = {}
         self._events: deque[tuple[str, Any, float]] = deque(maxlen=512)
         self._channels: dict[str, Any] = {}
-        self._cdr: CdrEncoders | None = None
+        self._cdr: Ros2Encoders | None = None
         self._frames: BodyFrames | None = None
         self._data: Any = None
         self._poses: tuple[Any, float] | None = None
@@ -120,7 +120,7 @@ class LiveServer:
         stack = self.loop.stack
         self.epoch_ns = time.time_ns() - round(stack.clock.now() * 1e9)
         try:
-            self._cdr = CdrEncoders()
+            self._cdr = Ros2Encoders(CdrEncoders())
         except Ros2TypesUnavailable as exc:
             self.notes.append(f"{exc}; served as bar's JSON channels")
         # Kept: channels and server are bound through the context, which must outlive them.
@@ -203,8 +203,8 @@ class LiveServer:
             if static is not None and TF_STATIC.name not in self._once:
                 assert self._frames is not None and self._cdr is not None
                 ns = self.epoch_ns + round(static[1] * 1e9)
-                self._once[TF_STATIC.name] = self._cdr.encode(TF_TYPE, self._frames.transforms(
-                    static[0], self._frames.fixed, ns))
+                self._once[TF_STATIC.name] = self._transforms(static[0], self._frames.fixed,
+                                                              ns)
                 self._resend.pending.add(TF_STATIC.name)
             for topic in list(self._resend.pending):
                 if topic in self._once:  # /tf_static waits for the first step
@@ -228,10 +228,10 @@ class LiveServer:
         if not channel.has_sinks():
             return
         ns = self.epoch_ns + round(t * 1e9)
-        typed = ros2_message(msg, self.epoch_ns) if self._cdr is not None else None
-        if typed is not None and topic in ROS2_TOPICS:
-            assert self._cdr is not None
-            channel.log(self._cdr.encode(*typed), log_time=ns)
+        typed = (self._cdr.message(msg, self.epoch_ns)
+                 if self._cdr is not None and topic in ROS2_TOPICS else None)
+        if typed is not None:
+            channel.log(typed[1], log_time=ns)
         elif type(msg) in SCHEMA_OF:
             channel.log(encode(msg, self.epoch_ns), log_time=ns)
         else:
@@ -241,9 +241,15 @@ class LiveServer:
     def _log_tf(self, poses: Any, t: float) -> None:
         assert self._frames is not None and self._cdr is not None
         ns = self.epoch_ns + round(t * 1e9)
-        message = self._frames.transforms(poses, self._frames.moving, ns)
-        self._channels[TF.name].log(self._cdr.encode(TF_TYPE, message), log_time=ns)
+        self._channels[TF.name].log(self._transforms(poses, self._frames.moving, ns),
+                                    log_time=ns)
         self.sent += 1
+
+    def _transforms(self, poses: Any, bodies: list[int], ns: int) -> bytes:
+        """The TFMessage of ``bodies`` (their poses in their parents) stamped ``ns``."""
+        assert self._frames is not None and self._cdr is not None
+        return self._cdr.transforms(self._frames.pairs(bodies), ns,
+                                    *self._frames.relative(poses, bodies))
 
     def close(self) -> None:
         """Stop the sender and the server (idempotent)."""

@@ -121,13 +121,14 @@ class McapRecorder:
 
     ``writer`` says where the encoding runs (see the module's notes); ``ring_slots`` and
     ``full`` are the writer process's ring size and what a full ring does (``"drop"`` or
-    ``"wait"``).
+    ``"wait"``). ``fast_cdr`` False encodes with mcap-ros2-support's generic CDR encoder
+    instead of :mod:`bar.record.cdr_fast` (the same bytes, more CPU: for comparisons).
     """
 
     def __init__(self, path: str | Path, loop: ControlLoop, rate_hz: float = 100.0,
                  tf_rate_hz: float | None = None, writer: Writer = "inline",
                  ring_slots: int = RING_SLOTS,
-                 full: Literal["drop", "wait"] = "drop") -> None:
+                 full: Literal["drop", "wait"] = "drop", fast_cdr: bool = True) -> None:
         if writer not in ("inline", "thread", "process"):
             raise ValueError(f"writer is inline, thread or process, not {writer!r}")
         self.path = Path(path)
@@ -192,14 +193,15 @@ class McapRecorder:
                     "model": model, "scene_t": scene_t, "cdr": cdr, "scene": scene,
                     "topics": RING_TOPICS, "joints": len(self._names),
                     "bodies": int(model.nbody) if model is not None else 0,
-                    "joint_names": self._names, "avoid_cpus": loop_cpus_to_avoid()},
+                    "joint_names": self._names, "avoid_cpus": loop_cpus_to_avoid(),
+                    "fast_cdr": fast_cdr},
                     ring_slots, self._layout.width)
             except OSError as exc:
                 raise RecordingError(f"cannot record {self.path}: {exc.strerror}") from None
             self._ring = self._process.ring
         else:
             self._file = RecordingFile(stream, self.path, self.epoch_ns, metadata, model,
-                                       scene_t, cdr, scene)
+                                       scene_t, cdr, scene, fast_cdr)
             self.notes += self._file.notes
             self.error = self._file.error
             if writer == "thread":
@@ -368,6 +370,12 @@ class McapRecorder:
             self._drain(yielding=True)
 
     # ------------------------------------------------------------------ close
+    @property
+    def backlog(self) -> int:
+        """Ring rows the writer process has not taken yet (0 for the other ways): how far
+        it is behind the loop."""
+        return self._ring.pending() if self._process is not None else 0
+
     @property
     def writer_pid(self) -> int | None:
         """The writer process's pid (``writer="process"``), else None."""

@@ -2,7 +2,8 @@
 
 The standard definitions of ROS 2 Jazzy (comments and constants left out), each followed
 by its dependencies in the ``====…`` / ``MSG: pkg/Type`` form MCAP's ros2msg profile and
-Foxglove expect. Serialising is mcap-ros2-support's (CDR); bar only names the types.
+Foxglove expect. mcap-ros2-support serialises from them (CDR), and
+:mod:`bar.record.cdr_fast`'s encoders follow the same layouts.
 """
 
 from __future__ import annotations

@@ -4,9 +4,10 @@
 (``sensor_msgs/msg/JointState``, ``sensor_msgs/msg/Imu``, ``sensor_msgs/msg/Joy``,
 ``geometry_msgs/msg/Twist``, ``diagnostic_msgs/msg/DiagnosticArray``, and
 ``std_msgs/msg/String`` holding the ControlMode as the bridge's JSON); :class:`CdrEncoders`
-serialises those dicts with mcap-ros2-support (the ``ros2`` extra) — bar writes no CDR of its
-own. Messages bar has no standard type for (MITCommand, SafetyStatus, StandbyState) have
-none here, and stay bar's JSON channels.
+serialises those dicts with mcap-ros2-support (the ``ros2`` extra), the reference encoding:
+:mod:`bar.record.cdr_fast` writes the same bytes for these types with far less CPU, and is
+what recordings and the live view use. Messages bar has no standard type for (MITCommand,
+SafetyStatus, StandbyState) have none here, and stay bar's JSON channels.
 
 Stamps are integer nanoseconds on the real epoch: ``epoch_ns`` (the wall time at which the
 stack's clock read 0) plus the bar header's stack time.
