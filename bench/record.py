@@ -48,7 +48,10 @@ import numpy as np
 from bar.msgs import Header, MITCommand, Twist
 from bar.record import McapRecorder
 from bar.record._writer_main import POLL_S
+from bar.record.cdr_fast import Ros2Encoders
 from bar.record.file import RecordingFile
+from bar.record.frames import BodyFrames
+from bar.record.ros2_types import CdrEncoders
 from bar.runtime import ControlLoop, build_stack
 from bar.topics import CONTROL_MODE, IMU, JOINT_COMMANDS, JOINT_STATES, TF, VELOCITY_COMMAND
 from bar.validation import validate_path
@@ -68,8 +71,9 @@ GENERIC = "process-generic"
 :mod:`bar.record.cdr_fast`): the other side of the writer's figures."""
 
 
-def encode_cost(fast: bool, sets: int = SETS, repeats: int = 5) -> float:
-    """CPU seconds to encode and write one 100 Hz set of bar_lite's recorded messages."""
+def one_set() -> tuple[dict[str, Any], MITCommand, Any, np.ndarray, np.ndarray]:
+    """The messages of one 100 Hz set from bar_lite in LOAD: the latest of each recorded
+    topic, the command table, the MuJoCo model and its bodies' world poses."""
     report = validate_path(CONFIG)
     assert report.loaded is not None and report.chart is not None, report.problems
     stack = build_stack(report.loaded, chart=report.chart)
@@ -86,8 +90,14 @@ def encode_cost(fast: bool, sets: int = SETS, repeats: int = 5) -> float:
     command = MITCommand(Header(0.0), list(stack.loaded.robot.joint_names), c[:, 0].copy(),
                          c[:, 1].copy(), c[:, 2].copy(), c[:, 3].copy(), c[:, 4].copy())
     model, data = stack.hardware.model, stack.hardware.data  # type: ignore[attr-defined]
-    xpos, xquat = data.xpos.copy(), data.xquat.copy()
     loop.stop()
+    return latest, command, model, data.xpos.copy(), data.xquat.copy()
+
+
+def encode_cost(fast: bool, sets: int = SETS, repeats: int = 5) -> tuple[float, float]:
+    """CPU seconds per 100 Hz set of bar_lite's recorded messages: (encoded and written to
+    an in-memory MCAP file, JSON channels included; the CDR alone, /tf's poses included)."""
+    latest, command, model, xpos, xquat = one_set()
     best = float("inf")
     for _ in range(repeats):
         file = RecordingFile(io.BytesIO(), "bench.mcap", time.time_ns(), {}, model=model,
@@ -101,7 +111,17 @@ def encode_cost(fast: bool, sets: int = SETS, repeats: int = 5) -> float:
             file.bodies(TF.name, t, xpos, xquat)
         best = min(best, time.process_time() - t0)
         assert not file.error, file.error
-    return best / sets
+    encoders, frames = Ros2Encoders(CdrEncoders(), fast=fast), BodyFrames(model)
+    pairs, messages = frames.pairs(frames.moving), list(latest.values())
+    cdr = float("inf")
+    for _ in range(repeats):
+        t0 = time.process_time()
+        for i in range(sets):
+            for msg in messages:
+                encoders.message(msg, i)
+            encoders.transforms(pairs, i, *frames.relative((xpos, xquat), frames.moving))
+        cdr = min(cdr, time.process_time() - t0)
+    return best / sets, cdr / sets
 
 
 def _cpu_s(pid: int) -> float:
@@ -186,9 +206,10 @@ def main() -> None:
     print(f"encoding one 100 Hz set of bar_lite's messages, CPU (load average "
           f"{os.getloadavg()[0]:.2f}):")
     generic, fast = encode_cost(fast=False), encode_cost(fast=True)
-    print(f"  mcap-ros2-support's CDR encoder  {generic * 1e6:7.1f} us per set")
-    print(f"  bar.record.cdr_fast              {fast * 1e6:7.1f} us per set   "
-          f"({generic / fast:.1f}x less)")
+    for i, what in enumerate(("the set written (JSON channels and MCAP records included)",
+                              "its CDR alone (JointState, Imu, Twist, String, /tf's poses)")):
+        print(f"  {what}:\n    mcap-ros2-support's encoder {generic[i] * 1e6:7.1f} us, "
+              f"bar.record.cdr_fast {fast[i] * 1e6:7.1f} us ({generic[i] / fast[i]:.1f}x less)")
     if args.encode_only:
         return
     modes = ("none", "inline", "thread", GENERIC, "process")

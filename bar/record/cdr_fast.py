@@ -1,13 +1,15 @@
-"""Precompiled CDR encoders of the recorded ROS 2 types: the same bytes, ~30× less CPU.
+"""Precompiled CDR encoders of the recorded ROS 2 types: the same bytes for much less CPU.
 
 mcap-ros2-support's encoder (:class:`~bar.record.ros2_types.CdrEncoders`) walks the parsed
 message definition field by field for every message, one ``struct.pack`` call and one
-coercion per number: ~0.8 ms of CPU for each 100 Hz set of bar_lite's messages (a
-JointState, an Imu and a /tf of 25 bodies), more than free-running ``bar sim`` takes to
-tick through those 10 ms. The encoders here know each type's layout in advance and pack
-bar's messages straight from their numpy arrays: the constant parts (a JointState's names,
-a /tf's frame names and the padding between them) are encoded once per channel, the
-numbers go in with one ``tobytes`` or one ``Struct.pack`` per message.
+coercion per number: ~0.4–0.7 ms of CPU for the CDR of each 100 Hz set of bar_lite's
+messages (a JointState, an Imu, a Twist, the ControlMode and a /tf of 23 bodies), as much
+as free-running ``bar sim`` takes to tick through those 10 ms. The encoders here know each
+type's layout in advance and pack bar's messages straight from their numpy arrays: the
+constant parts (a JointState's names, a /tf's frame names and the padding between them)
+are encoded once per channel, the numbers go in with one ``tobytes``, one ``Struct.pack``
+or one numpy assignment per message: ~7× less CPU for the set, /tf's pose arithmetic
+included (bench/record.py; docs/performance.md "Recording").
 
 They produce byte for byte what mcap-ros2-support's encoder produces from
 :func:`~bar.record.ros2_types.ros2_message`'s dicts (``tests/unit/record/test_cdr_fast.py``
@@ -89,7 +91,7 @@ class _Body:
         self.add(_U32.pack(value))
 
     def string(self, value: str) -> None:
-        data = value.encode("utf-8")
+        data = str(value).encode("utf-8")  # str(): the generic encoder's coercion
         self.uint32(len(data) + 1)
         self.add(data + b"\x00")
 
@@ -253,7 +255,6 @@ class TfEncoder:
         self._template = b"".join(parts)
         self._stamps = np.asarray(stamps, dtype=np.intp)[:, None] + np.arange(2)
         self._floats = np.asarray(floats, dtype=np.intp)[:, None] + np.arange(7)
-        self._values = np.empty((self.size, 7))
 
     def __call__(self, ns: int, translation: np.ndarray, rotation: np.ndarray) -> bytes:
         """The message stamped ``ns``: row i is pair i's ``translation`` (x, y, z) and
@@ -264,7 +265,7 @@ class TfEncoder:
         buffer = bytearray(self._template)
         body = memoryview(buffer)[4:]
         np.frombuffer(body, dtype="<u4")[self._stamps] = stamp
-        values = self._values
+        values = np.empty((self.size, 7))  # not kept: two threads may share an encoder
         values[:, 0:3] = translation
         values[:, 3:6] = rotation[:, 1:4]
         values[:, 6] = rotation[:, 0]
