@@ -23,12 +23,17 @@ set of messages and that CPU time over the loop's wall time per set (below 1: it
 up on a CPU of its own). Aim: free-running, it keeps up: CPU per set below the loop's time
 per set, and no more rows behind at the end than the loop writes in two of its polls.
 
-First, the encoding alone: the CPU time of one 100 Hz set of bar_lite's messages (the
-JointState, Imu, MITCommand, Twist, ControlMode and the /tf of every moving body, taken
-from a running stack) written to an in-memory file, with mcap-ros2-support's generic CDR
-encoder and with bar's (:mod:`bar.record.cdr_fast`): both sides and the ratio.
+Before the ticks (``--parts`` picks): ``encode``, the encoding alone: the CPU time of one
+100 Hz set of bar_lite's messages (the JointState, Imu, MITCommand, Twist, ControlMode and
+the /tf of every moving body, taken from a running stack) written to an in-memory file,
+and their CDR alone, with mcap-ros2-support's generic CDR encoder and with bar's
+(:mod:`bar.record.cdr_fast`): both sides and the ratio. ``sim``, ``bar sim``'s way as a
+whole: ``--sim-seconds`` (30, more than the 4096-row ring holds) free-running with
+``full="wait"``, without recording and with each writer: the wall time of the ticks and
+the close, and how much of it went to waiting on the writer (for a free row, and for its
+backlog at the close). Aim: with bar's encoders, under :data:`SIM_AIM` of the run.
 
-    python bench/record.py [--seconds 2] [--repeats 3] [--encode-only]
+    python bench/record.py [--seconds 2] [--repeats 3] [--sim-seconds 30] [--parts encode,sim,ticks]
 """
 
 from __future__ import annotations
@@ -51,6 +56,7 @@ from bar.record._writer_main import POLL_S
 from bar.record.cdr_fast import Ros2Encoders
 from bar.record.file import RecordingFile
 from bar.record.frames import BodyFrames
+from bar.record.recorder import RING_SLOTS
 from bar.record.ros2_types import CdrEncoders
 from bar.runtime import ControlLoop, build_stack
 from bar.topics import CONTROL_MODE, IMU, JOINT_COMMANDS, JOINT_STATES, TF, VELOCITY_COMMAND
@@ -59,6 +65,9 @@ from bar.validation import validate_path
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs/bar_lite.yaml"
 AIM = 1.5
+SIM_AIM = 0.05
+"""The share of a free-running run that may go to waiting on the writer (its close, which
+finishes the file and ends the process, takes some tens of ms in any case)."""
 TICKS_PER_SET = 5
 ROWS_PER_SET = 4
 """Ring rows per set: joint states, IMU, command table, bodies."""
@@ -188,6 +197,37 @@ def tick_times(sim_seconds: float, mode: str, out: Path, paced: bool = False,
     return times
 
 
+def sim_run(mode: str, sim_seconds: float, out: Path) -> tuple[float, float]:
+    """``bar sim``'s way: free-running ticks, the writer process with ``full="wait"``:
+    (wall seconds of the ticks and the close, seconds spent waiting on the writer: for a
+    free ring row while ticking, and for the rest of its backlog at the close)."""
+    report = validate_path(CONFIG)
+    assert report.loaded is not None and report.chart is not None, report.problems
+    stack = build_stack(report.loaded, chart=report.chart)
+    loop = ControlLoop(stack)
+    loop.start()
+    recorder = None
+    if mode != "none":
+        recorder = McapRecorder(out, loop, writer="process", full="wait",
+                                fast_cdr=mode != GENERIC)
+        loop.tick()
+        _caught_up(recorder)  # set up (model, scene) before the clock starts
+    mm = stack.mode_manager
+    assert mm.trigger("damp").success and mm.trigger("load").success
+    t0 = time.perf_counter()
+    for _ in range(round(sim_seconds * stack.update_rate)):
+        loop.tick()
+    waited = 0.0
+    if recorder is not None:
+        closing = time.perf_counter()
+        recorder.close()
+        assert not recorder.error and not recorder.dropped, recorder.error
+        waited = recorder.waited_s + time.perf_counter() - closing
+    wall = time.perf_counter() - t0
+    loop.stop()
+    return wall, waited
+
+
 def _caught_up(recorder: McapRecorder, timeout_s: float = 120.0) -> None:
     """Wait until the writer process has taken every ring row."""
     until = time.monotonic() + timeout_s
@@ -200,9 +240,24 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=2.0)
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--encode-only", action="store_true",
-                        help="only the encoding of one set, not the ticks")
+    parser.add_argument("--sim-seconds", type=float, default=30.0,
+                        help="simulated seconds of the bar sim run (more than the ring holds)")
+    parser.add_argument("--parts", default="encode,sim,ticks",
+                        help="which parts to run, of encode, sim and ticks (default all)")
     args = parser.parse_args()
+    parts = set(args.parts.split(","))
+    if parts - {"encode", "sim", "ticks"}:
+        parser.error(f"--parts: encode, sim or ticks, not {args.parts!r}")
+    if "encode" in parts:
+        print_encode_cost()
+    if "sim" in parts:
+        print_sim(args.sim_seconds, args.repeats)
+    if "ticks" in parts:
+        print_ticks(args.seconds, args.repeats)
+
+
+def print_encode_cost() -> None:
+    """The encoding of one set, both ways."""
     print(f"encoding one 100 Hz set of bar_lite's messages, CPU (load average "
           f"{os.getloadavg()[0]:.2f}):")
     generic, fast = encode_cost(fast=False), encode_cost(fast=True)
@@ -210,10 +265,36 @@ def main() -> None:
                               "its CDR alone (JointState, Imu, Twist, String, /tf's poses)")):
         print(f"  {what}:\n    mcap-ros2-support's encoder {generic[i] * 1e6:7.1f} us, "
               f"bar.record.cdr_fast {fast[i] * 1e6:7.1f} us ({generic[i] / fast[i]:.1f}x less)")
-    if args.encode_only:
-        return
+
+
+def print_sim(sim_seconds: float, repeats: int) -> None:
+    """bar sim's way, without recording and with both writers."""
+    print(f"bar sim's way: {sim_seconds:g} s simulated free-running, the writer process "
+          f"with full=\"wait\" (its ring holds {RING_SLOTS} rows, ~10 s), x {repeats} "
+          f"(load average {os.getloadavg()[0]:.2f}):")
+    walls: dict[str, list[float]] = {"none": [], GENERIC: [], "process": []}
+    waits: dict[str, list[float]] = {"none": [], GENERIC: [], "process": []}
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(repeats):
+            for mode in walls:
+                wall, waited = sim_run(mode, sim_seconds, Path(tmp) / f"{r}.mcap")
+                walls[mode].append(wall)
+                waits[mode].append(waited)
+    base = statistics.median(walls["none"])
+    for mode in walls:
+        wall, waited = statistics.median(walls[mode]), statistics.median(waits[mode])
+        print(f"  {mode:<15}  {wall:6.2f} s ({wall / base:.2f}x none), waited on the "
+              f"writer {waited:6.2f} s ({waited / wall:.0%})")
+    waited = statistics.median(waits["process"]) / statistics.median(walls["process"])
+    print(f"  aim: bar sim --record no longer waits on the writer (under {SIM_AIM:.0%} of the "
+          f"run): {'met' if waited < SIM_AIM else 'NOT met'} ({waited:.1%})"
+          f" (load average {os.getloadavg()[0]:.2f})")
+
+
+def print_ticks(seconds: float, repeats: int) -> None:
+    """The control thread's ticks, five ways, free-running and paced."""
     modes = ("none", "inline", "thread", GENERIC, "process")
-    print(f"bar_lite, {args.seconds:g} s simulated x {args.repeats}, load average "
+    print(f"bar_lite, {seconds:g} s simulated x {repeats}, load average "
           f"{os.getloadavg()[0]:.2f} at the start")
     ratio = 0.0
     with tempfile.TemporaryDirectory() as tmp:
@@ -222,9 +303,9 @@ def main() -> None:
             writers: dict[str, dict[str, list[float]]] = {
                 way: {"behind": [], "catch_up_s": [], "cpu_per_set_s": []}
                 for way in (GENERIC, "process")}
-            for r in range(args.repeats):
+            for r in range(repeats):
                 for mode in modes:
-                    results[mode].append(tick_times(args.seconds, mode,
+                    results[mode].append(tick_times(seconds, mode,
                                                     Path(tmp) / f"{r}.mcap", paced,
                                                     writers.get(mode)))
             print(("paced at the loop's period, as bar run ticks" if paced else
@@ -245,7 +326,7 @@ def main() -> None:
             for way, writer in writers.items():
                 behind = max(writer["behind"])
                 cpu = statistics.median(writer["cpu_per_set_s"])
-                print(f"  {way}'s writer: {behind:.0f} of {args.seconds * 400:.0f} rows behind "
+                print(f"  {way}'s writer: {behind:.0f} of {seconds * 400:.0f} rows behind "
                       f"at the end at most, caught up in {max(writer['catch_up_s']) * 1e3:.0f} "
                       f"ms; CPU {cpu * 1e6:.0f} us per 100 Hz set (median), "
                       f"{cpu / (TICKS_PER_SET * tick):.2f}x the loop's time per set")

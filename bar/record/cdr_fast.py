@@ -56,7 +56,7 @@ _PAD = (b"", b"\x00", b"\x00\x00", b"\x00\x00\x00", b"\x00\x00\x00\x00",
         b"\x00" * 5, b"\x00" * 6, b"\x00" * 7)
 _IMU_FLOATS = struct.Struct("<4d72x3d72x3d72x")
 """Orientation (x, y, z, w), 9 zero covariances, angular velocity, 9 zeros, linear
-acceleration, 9 zeros: an Imu after its header, which ends 8-aligned (see :func:`_imu`)."""
+acceleration, 9 zeros: an Imu after its header, which :class:`ImuEncoder` pads to 8."""
 _TWIST = struct.Struct("<6d")
 _CACHE_LIMIT = 256
 """Constant parts remembered per encoder (joint name lists, frame names); beyond it the

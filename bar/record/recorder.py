@@ -151,6 +151,8 @@ class McapRecorder:
         """Records the writer was too far behind to take, never waited for."""
         self.rows = 0
         """Rows put in the writer process's ring (``writer="process"``)."""
+        self.waited_s = 0.0
+        """Seconds the loop waited for a free ring row (``full="wait"``): the writer's pace."""
         self.epoch_ns = time.time_ns() - round(stack.clock.now() * 1e9)
         self._closed = False
         self._stopped = False  # the writer failed: nothing more is sent
@@ -286,12 +288,15 @@ class McapRecorder:
             if self._closed:  # closed by another thread since this message came
                 return
             row = ring.claim()
-            while row is None:
-                if not self._full_wait or self._halted():
-                    self.dropped += 1
-                    return
-                time.sleep(WAIT_POLL_S)
-                row = ring.claim()
+            if row is None:
+                waiting = time.perf_counter()
+                while row is None:
+                    if not self._full_wait or self._halted():
+                        self.dropped += 1
+                        return
+                    time.sleep(WAIT_POLL_S)
+                    row = ring.claim()
+                self.waited_s += time.perf_counter() - waiting
             row[0] = kind
             row[1] = code
             row[2] = t
