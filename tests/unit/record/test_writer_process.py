@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import signal
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -99,6 +100,30 @@ def test_a_full_ring_drops_and_counts_and_the_loop_never_waits(
     assert not recorder.error and recorder.dropped == dropped
     assert sum(n for topic, n in recorder.counts.items() if topic in RING_TOPICS) == 4
     assert _gone(pid)
+
+
+def test_with_full_wait_a_full_ring_holds_the_loop_until_the_writer_takes_a_row_and_counts_it(
+        loop: ControlLoop, tmp_path: Path) -> None:
+    recorder = McapRecorder(tmp_path / "run.mcap", loop, writer="process", ring_slots=4,
+                            full="wait")
+    pid = recorder.writer_pid
+    assert pid is not None
+    os.kill(pid, signal.SIGSTOP)  # the writer reads nothing until it is continued
+    ticking = threading.Thread(target=lambda: [loop.tick() for _ in range(50)])
+    try:
+        ticking.start()
+        deadline = time.monotonic() + 60.0
+        while recorder.rows < 4 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert recorder.rows == 4 and ticking.is_alive()  # held at the fifth row
+    finally:
+        os.kill(pid, signal.SIGCONT)
+    ticking.join(timeout=120.0)
+    assert not ticking.is_alive()
+    recorder.close()
+    assert not recorder.error and recorder.dropped == 0 and recorder.waited_s > 0.0
+    assert sum(n for topic, n in recorder.counts.items() if topic in RING_TOPICS) == \
+        recorder.rows > 4
 
 
 @pytest.mark.parametrize("full", ["drop", "wait"])  # bar run's and bar sim's
