@@ -377,9 +377,9 @@ class McapRecorder:
     # ------------------------------------------------------------------ close
     @property
     def backlog(self) -> int:
-        """Ring rows the writer process has not taken yet (0 for the other ways): how far
-        it is behind the loop."""
-        return self._ring.pending() if self._process is not None else 0
+        """Ring rows the writer process has not taken yet (0 for the other ways, and once
+        closed): how far it is behind the loop."""
+        return self._ring.pending() if self._process is not None and not self._closed else 0
 
     @property
     def writer_pid(self) -> int | None:
