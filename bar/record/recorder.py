@@ -121,13 +121,14 @@ class McapRecorder:
 
     ``writer`` says where the encoding runs (see the module's notes); ``ring_slots`` and
     ``full`` are the writer process's ring size and what a full ring does (``"drop"`` or
-    ``"wait"``).
+    ``"wait"``). ``fast_cdr`` False encodes with mcap-ros2-support's generic CDR encoder
+    instead of :mod:`bar.record.cdr_fast` (the same bytes, more CPU: for comparisons).
     """
 
     def __init__(self, path: str | Path, loop: ControlLoop, rate_hz: float = 100.0,
                  tf_rate_hz: float | None = None, writer: Writer = "inline",
                  ring_slots: int = RING_SLOTS,
-                 full: Literal["drop", "wait"] = "drop") -> None:
+                 full: Literal["drop", "wait"] = "drop", fast_cdr: bool = True) -> None:
         if writer not in ("inline", "thread", "process"):
             raise ValueError(f"writer is inline, thread or process, not {writer!r}")
         self.path = Path(path)
@@ -150,6 +151,8 @@ class McapRecorder:
         """Records the writer was too far behind to take, never waited for."""
         self.rows = 0
         """Rows put in the writer process's ring (``writer="process"``)."""
+        self.waited_s = 0.0
+        """Seconds the loop waited for a free ring row (``full="wait"``): the writer's pace."""
         self.epoch_ns = time.time_ns() - round(stack.clock.now() * 1e9)
         self._closed = False
         self._stopped = False  # the writer failed: nothing more is sent
@@ -192,14 +195,15 @@ class McapRecorder:
                     "model": model, "scene_t": scene_t, "cdr": cdr, "scene": scene,
                     "topics": RING_TOPICS, "joints": len(self._names),
                     "bodies": int(model.nbody) if model is not None else 0,
-                    "joint_names": self._names, "avoid_cpus": loop_cpus_to_avoid()},
+                    "joint_names": self._names, "avoid_cpus": loop_cpus_to_avoid(),
+                    "fast_cdr": fast_cdr},
                     ring_slots, self._layout.width)
             except OSError as exc:
                 raise RecordingError(f"cannot record {self.path}: {exc.strerror}") from None
             self._ring = self._process.ring
         else:
             self._file = RecordingFile(stream, self.path, self.epoch_ns, metadata, model,
-                                       scene_t, cdr, scene)
+                                       scene_t, cdr, scene, fast_cdr)
             self.notes += self._file.notes
             self.error = self._file.error
             if writer == "thread":
@@ -284,12 +288,15 @@ class McapRecorder:
             if self._closed:  # closed by another thread since this message came
                 return
             row = ring.claim()
-            while row is None:
-                if not self._full_wait or self._halted():
-                    self.dropped += 1
-                    return
-                time.sleep(WAIT_POLL_S)
-                row = ring.claim()
+            if row is None:
+                waiting = time.perf_counter()
+                while row is None:
+                    if not self._full_wait or self._halted():
+                        self.dropped += 1
+                        return
+                    time.sleep(WAIT_POLL_S)
+                    row = ring.claim()
+                self.waited_s += time.perf_counter() - waiting
             row[0] = kind
             row[1] = code
             row[2] = t
@@ -368,6 +375,12 @@ class McapRecorder:
             self._drain(yielding=True)
 
     # ------------------------------------------------------------------ close
+    @property
+    def backlog(self) -> int:
+        """Ring rows the writer process has not taken yet (0 for the other ways, and once
+        closed): how far it is behind the loop."""
+        return self._ring.pending() if self._process is not None and not self._closed else 0
+
     @property
     def writer_pid(self) -> int | None:
         """The writer process's pid (``writer="process"``), else None."""

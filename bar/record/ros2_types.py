@@ -4,9 +4,10 @@
 (``sensor_msgs/msg/JointState``, ``sensor_msgs/msg/Imu``, ``sensor_msgs/msg/Joy``,
 ``geometry_msgs/msg/Twist``, ``diagnostic_msgs/msg/DiagnosticArray``, and
 ``std_msgs/msg/String`` holding the ControlMode as the bridge's JSON); :class:`CdrEncoders`
-serialises those dicts with mcap-ros2-support (the ``ros2`` extra) — bar writes no CDR of its
-own. Messages bar has no standard type for (MITCommand, SafetyStatus, StandbyState) have
-none here, and stay bar's JSON channels.
+serialises those dicts with mcap-ros2-support (the ``ros2`` extra), the reference encoding:
+:mod:`bar.record.cdr_fast` writes the same bytes for these types with far less CPU, and is
+what recordings and the live view use. Messages bar has no standard type for (MITCommand,
+SafetyStatus, StandbyState) have none here, and stay bar's JSON channels.
 
 Stamps are integer nanoseconds on the real epoch: ``epoch_ns`` (the wall time at which the
 stack's clock read 0) plus the bar header's stack time.
@@ -15,7 +16,7 @@ stack's clock read 0) plus the bar header's stack time.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -116,6 +117,20 @@ def imu_transform(msg: Imu, epoch_ns: int, parent: str = "world") -> dict[str, A
             "child_frame_id": msg.header.frame_id or IMU_FRAME,
             "transform": {"translation": {"x": 0.0, "y": 0.0, "z": 0.0},
                           "rotation": {"x": x, "y": y, "z": z, "w": w}}}
+
+
+def tf_message(pairs: Sequence[tuple[str, str]], ns: int, translation: np.ndarray,
+               rotation: np.ndarray) -> dict[str, Any]:
+    """A tf2_msgs/TFMessage dict: ``pairs`` (parent, child frame) at ``translation`` (n × 3)
+    and ``rotation`` (n × 4, a quaternion w, x, y, z as MuJoCo has it), stamped ``ns``."""
+    stamp = ros_stamp(ns)
+    return {"transforms": [
+        {"header": {"stamp": stamp, "frame_id": parent}, "child_frame_id": child,
+         "transform": {"translation": {"x": tx, "y": ty, "z": tz},
+                       "rotation": {"x": qx, "y": qy, "z": qz, "w": qw}}}
+        for (parent, child), (tx, ty, tz), (qw, qx, qy, qz)
+        in zip(pairs, np.asarray(translation, dtype=float).tolist(),
+               np.asarray(rotation, dtype=float).tolist(), strict=True)]}
 
 
 class CdrEncoders:
