@@ -184,8 +184,8 @@ def test_the_policy_runners_live_in_runtime_and_policy_imports_no_runtime() -> N
     assert not [m for m in graph if m in ("bar.policy.runner", "bar.policy.piano")]
     policy_imports = {unit_of(t) for m, ts in graph.items() if unit_of(m) == "policy"
                       for t in ts}
-    assert policy_imports <= {"errors", "msgs", "qos", "spec", "suggest", "topics", "files",
-                              "transport", "control", "policy"}
+    assert policy_imports <= {"errors", "fast_numpy", "msgs", "qos", "spec", "suggest",
+                              "topics", "files", "transport", "control", "policy"}
 
 
 # ---------------------------------------------------------------- the checker itself
