@@ -21,12 +21,12 @@ import sys
 import time
 from typing import Any
 
-import can
-
 from bar.hardware.mit.sim_motors import SimulatedChannel
-from bar.hardware.mit.socket_bus import SocketPairBus
+from bar.hardware.mit.socket_bus import FRAME, FRAME_SIZE
 
 _CTL_MAX = 1 << 16
+_BATCH_MAX = 256
+"""Frames read in one batch at most (a few ticks of a whole bus)."""
 _PR_SET_PDEATHSIG = 1
 
 
@@ -91,7 +91,13 @@ def _control(ch: SimulatedChannel, request: tuple[Any, ...]) -> Any:
 
 
 def serve(bus_fd: int, ctl_fd: int) -> int:
-    """The child's main loop: answer frames and control requests until either closes."""
+    """The child's main loop: answer frames and control requests until either closes.
+
+    Frames are read and written as SocketCAN's 16-byte ``struct can_frame`` straight from
+    and to the socket (``recv_into`` a preallocated buffer, one ``send`` per reply): no
+    python-can message is built here, since the per-frame Python objects were most of
+    what a simulated bus cost.
+    """
     _die_with_parent()  # the launcher's death (which follows the driver's) kills us
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the driver's: it stops us
     ctl = socket.socket(fileno=ctl_fd)
@@ -105,17 +111,22 @@ def serve(bus_fd: int, ctl_fd: int) -> int:
     ch = SimulatedChannel(channel, motors, initial, spec)
     for row in silent:
         ch.motors[row].silent = True
-    bus = SocketPairBus(channel, bus_sock)
     ctl.sendall(pickle.dumps(("ok", info)))
     poll = select.poll()
     poll.register(bus_fd, select.POLLIN)
     poll.register(ctl_fd, select.POLLIN)
+    buf = bytearray(FRAME_SIZE * _BATCH_MAX)
+    view = memoryview(buf)
+    slots = [view[FRAME_SIZE * i:FRAME_SIZE * (i + 1)] for i in range(_BATCH_MAX)]
+    recv_into, send = bus_sock.recv_into, bus_sock.send
+    pack, unpack_from = FRAME.pack, FRAME.unpack_from
+    dontwait = socket.MSG_DONTWAIT
     ch._last = time.perf_counter()
     plugged = True
     try:
         while True:
             events = poll.poll(50)
-            batch: list[can.Message] = []
+            n = 0
             for fd, _ in events:
                 if fd == ctl_fd:
                     data = ctl.recv(_CTL_MAX)
@@ -128,30 +139,36 @@ def serve(bus_fd: int, ctl_fd: int) -> int:
                     ctl.sendall(pickle.dumps(answer))
                 elif fd == bus_fd and plugged:
                     try:
-                        msg = bus.recv(0.0)
-                        while msg is not None:
-                            batch.append(msg)
-                            msg = bus.recv(0.0)
-                    except can.CanError:
+                        while n < _BATCH_MAX:
+                            if not recv_into(slots[n], FRAME_SIZE, dontwait):
+                                raise ConnectionResetError("end of file")
+                            n += 1
+                    except BlockingIOError:
+                        pass
+                    except OSError:
                         # The driver closed the bus: unplugged. Stay to tell the driver
                         # how the motors were left; the control socket's end exits.
                         plugged = False
                         poll.unregister(bus_fd)
-            with ch.lock:
-                now = time.perf_counter()
-                ch.hear(batch, now)
-                ch.advance(now)
-                replies = ch.handle(batch) if batch else []
-            for reply in replies:
+            frames = []
+            for i in range(n):
+                can_id, length, payload = unpack_from(buf, FRAME_SIZE * i)
+                frames.append((can_id, payload if length >= 8 else payload[:length]))
+            replies = ch.exchange(frames, time.perf_counter())
+            if not plugged:
+                continue
+            for reply_id, payload in replies:
                 try:
-                    bus.send(reply)
-                except can.CanError:
-                    break
+                    send(pack(reply_id, len(payload), payload), dontwait)
+                except BlockingIOError:
+                    continue  # the driver's buffer is full: this reply is lost, as on a bus
+                except OSError:
+                    break  # the driver closed the bus: the next read sees its end
     except (OSError, BrokenPipeError):
         return 0  # the driver is gone
     finally:
-        with contextlib.suppress(Exception):
-            bus.shutdown()
+        with contextlib.suppress(OSError):
+            bus_sock.close()
 
 
 def main(argv: list[str]) -> int:

@@ -14,9 +14,14 @@ Between frames each motor is a rotor, ``I q'' = tau − b q' − c sign(q')`` (v
 friction; dry friction only slows a motion, so a joint at rest stays at rest under less
 than ``c``), integrated with semi-implicit Euler in steps of at most ``substep_s`` over the
 wall time that passed,
-with ``tau`` from the MIT law (:func:`bar.hardware.mit_law.mit_torque`) of the latched
-command, clipped to the model's torque range; a motor out of motor mode or in an error
-state produces no torque.
+with ``tau`` from the MIT law (:func:`bar.hardware.mit_law.mit_torque`'s operations, in the
+same order, per motor in plain Python) of the latched command, clipped to the model's
+torque range; a motor out of motor mode or in an error state produces no torque.
+
+A channel has a handful of motors and answers a few frames at a time, so its state is
+plain Python lists and its codec is tables (:mod:`~bar.hardware.mit.sim_codec`, the
+vectorized codec's arithmetic to the bit): at this size numpy's cost per call was most of
+the firmware's work.
 
 Tests (and ``bar`` users) can make a motor fall silent (:attr:`SimulatedMotor.silent`),
 overheat (:meth:`SimulatedMotor.overheat`) or report an error state
@@ -35,7 +40,6 @@ from collections.abc import Mapping, Sequence
 
 import can
 import numpy as np
-from numpy.typing import NDArray
 
 from bar.control.interfaces import DAMPING, EFFORT, POSITION, STIFFNESS, VELOCITY
 from bar.hardware.mit.codec import (
@@ -43,18 +47,20 @@ from bar.hardware.mit.codec import (
     DAMIAO_ENABLED,
     FORMAT_CODES,
     FRAME_BYTES,
+    SPECIAL_BYTES,
     ReplyFormat,
     Special,
-    decode_commands,
-    pack_replies,
     reply_header,
-    special_kind,
 )
 from bar.hardware.mit.mapping import Motor, MotorMap
+from bar.hardware.mit.sim_codec import ReplyCounts, tables_for
 from bar.hardware.mit.simulation_spec import SimulationSpec
-from bar.hardware.mit_law import mit_torque
+from bar.hardware.mit.socket_bus import CAN_EFF_FLAG, CAN_EFF_MASK, CAN_ERR_FLAG, CAN_RTR_FLAG
 
 log = logging.getLogger(__name__)
+
+_FF7 = b"\xff" * 7
+_NOT_STANDARD_DATA = CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_ERR_FLAG
 
 DAMIAO_ROTOR_OVERTEMP = 0xC
 DAMIAO_COMM_LOST = 0xD
@@ -144,7 +150,14 @@ class SimulatedMotor:
 
 
 class SimulatedChannel:
-    """The motors on one CAN channel, answering in a thread."""
+    """The motors on one CAN channel: their firmware, one batch of frames at a time.
+
+    The state is plain Python (lists of floats, one entry per motor): a channel has a
+    handful of motors and answers a few frames per batch, where numpy's cost per call
+    would be most of the work. :meth:`exchange` takes raw frames (SocketCAN ids with their
+    flags, data bytes) and returns raw replies, so the firmware process needs no
+    ``can.Message``; :meth:`start` runs it in a thread on python-can's ``virtual`` bus.
+    """
 
     def __init__(
         self, channel: str, motors: Sequence[Motor], initial: Sequence[float],
@@ -156,34 +169,34 @@ class SimulatedChannel:
         self.map = MotorMap(motors)
         self.fmt = [m.model.reply_format for m in motors]
         self._fmt_codes = np.array([FORMAT_CODES[f] for f in self.fmt], dtype=np.int8)
+        self._damiao = [f is ReplyFormat.DAMIAO for f in self.fmt]
         self.width = [6 if f is ReplyFormat.MIT6 else FRAME_BYTES for f in self.fmt]
-        self._all_rows = list(range(k))
-        self._reply = np.zeros((k, FRAME_BYTES), dtype=np.uint8)
-        self._header = np.zeros((k, 3), dtype=np.uint8)
+        self._tables = [tables_for(self.map.ranges, i) for i in range(k)]
+        self._counts = ReplyCounts()
+        self._header: list[int] = [0] * k
+        """Bytes 0, 6 and 7 of each motor's reply, in place in its big-endian word."""
         self._dirty = True
         """Whether a motor's state, error or temperature changed since the last reply."""
-        self.ids = np.array([m.can_id for m in motors], dtype=np.int64)
+        self.ids = [m.can_id for m in motors]
         self.reply_ids = [m.reply_id for m in motors]
         self.row_of = {m.can_id: i for i, m in enumerate(motors)}
-        self.q = np.array(initial, dtype=np.float64)
-        self.dq = np.zeros(k)
-        self.tau = np.zeros(k)
-        self.zero = np.zeros(k)
-        self.cmd = np.zeros((k, 5))
-        self.enabled = np.zeros(k, dtype=bool)
-        self.error = np.zeros(k, dtype=np.int64)
-        self.temperature = np.full(k, spec.ambient_temperature_c)
-        self.mos_temperature = np.full(k, spec.ambient_temperature_c)
-        self.zero_sets = np.zeros(k, dtype=np.int64)
-        self.torque_limit = self.map.ranges.t_max.astype(np.float64)
+        self.q = [float(x) for x in initial]
+        self.dq = [0.0] * k
+        self.tau = [0.0] * k
+        self.zero = [0.0] * k
+        self.cmd = [[0.0] * 5 for _ in range(k)]
+        """The latched command of each motor, in :mod:`bar.control.interfaces` order."""
+        self.enabled = [False] * k
+        self.error = [0] * k
+        self.temperature = [float(spec.ambient_temperature_c)] * k
+        self.mos_temperature = [float(spec.ambient_temperature_c)] * k
+        self.zero_sets = [0] * k
+        self.torque_limit = [float(x) for x in self.map.ranges.t_max]
         self.motors = [SimulatedMotor(self, i, m) for i, m in enumerate(motors)]
         self.frames = 0
         self.lock = threading.Lock()
-        self._active = np.zeros((k, 5))
-        self._scratch = np.zeros(k)
-        self._accel = np.zeros(k)
         self._last = time.perf_counter()
-        self._heard = np.full(k, self._last)
+        self._heard = [self._last] * k
         self._timeout = None if spec.can_timeout_ms is None else spec.can_timeout_ms / 1000.0
         self._stop = threading.Event()
         self._bus: can.BusABC | None = None
@@ -218,25 +231,37 @@ class SimulatedChannel:
                 msg = bus.recv(timeout=0.05)
             except can.CanError:
                 break
-            batch = [msg] if msg is not None else []
+            batch: list[tuple[int, bytes]] = []
             while msg is not None:
+                batch.append((raw_id(msg), bytes(msg.data)))
                 msg = bus.recv(timeout=0.0)
-                if msg is not None:
-                    batch.append(msg)
-            with self.lock:
-                now = time.perf_counter()
-                self.hear(batch, now)
-                self.advance(now)
-                replies = self.handle(batch) if batch else []
-            for reply in replies:
+            for reply_id, data in self.exchange(batch, time.perf_counter()):
                 try:
-                    bus.send(reply)
+                    bus.send(can.Message(arbitration_id=reply_id, data=data,
+                                         is_extended_id=False))
                 except can.CanError:
                     log.warning("simulated motors on %s: could not send a reply", self.channel)
 
+    def exchange(self, frames: Sequence[tuple[int, bytes]], now: float
+                 ) -> list[tuple[int, bytes]]:
+        """One batch: note what was heard, integrate to ``now``, act on ``frames``.
+
+        ``frames`` are (SocketCAN id with its EFF/RTR/ERR flags, data); the replies are
+        (arbitration id, data) in the order the frames came.
+        """
+        with self.lock:
+            self.hear(frames, now)
+            self.advance(now)
+            return self.handle(frames) if frames else []
+
     # ----------------------------------------------------------------- physics
     def advance(self, now: float) -> None:
-        """Integrate from the last step to ``now`` (wall clock) under the latched commands."""
+        """Integrate from the last step to ``now`` (wall clock) under the latched commands.
+
+        Each motor is ``I q'' = tau - b q' - c sign(q')`` by semi-implicit Euler, the same
+        double-precision operations in the same order as the MIT law of
+        :func:`bar.hardware.mit_law.mit_torque`, per motor in plain Python.
+        """
         dt = min(now - self._last, 0.05)
         self._last = now
         if self._timeout is not None:
@@ -245,22 +270,33 @@ class SimulatedChannel:
             return
         steps = max(1, math.ceil(dt / self.spec.substep_s))
         h = dt / steps
-        live = self.enabled & (self.error == 0)
-        np.multiply(self.cmd, live[:, None], out=self._active)
         inertia, friction = self.spec.inertia, self.spec.friction
+        gain = h / inertia
         stick = self.spec.coulomb_friction * h / inertia  # velocity dry friction removes
-        for _ in range(steps):
-            mit_torque(self._active, self.q, self.dq, self.torque_limit, self.tau,
-                       self._scratch)
-            np.multiply(self.dq, -friction, out=self._accel)
-            self._accel += self.tau
-            self._accel *= h / inertia
-            self.dq += self._accel
-            if stick:  # dry friction slows, and never reverses, the motion
-                np.copysign(np.maximum(np.abs(self.dq) - stick, 0.0), self.dq, out=self.dq)
-            self.q += self.dq * h
+        neg_friction = -friction
+        q, dq, tau, lim = self.q, self.dq, self.tau, self.torque_limit
+        enabled, error = self.enabled, self.error
+        for row, c in enumerate(self.cmd):
+            if enabled[row] and not error[row]:
+                p_ref, v_ref, t_ff, kp, kd = c[POSITION], c[VELOCITY], c[EFFORT], \
+                    c[STIFFNESS], c[DAMPING]
+            else:  # out of motor mode, or in an error state: no torque
+                p_ref = v_ref = t_ff = kp = kd = 0.0
+            x, v, t_max = q[row], dq[row], lim[row]
+            torque = 0.0
+            for _ in range(steps):
+                torque = (p_ref - x) * kp + (v_ref - v) * kd + t_ff
+                if torque > t_max:
+                    torque = t_max
+                elif torque < -t_max:
+                    torque = -t_max
+                v += (v * neg_friction + torque) * gain
+                if stick:  # dry friction slows, and never reverses, the motion
+                    v = math.copysign(max(abs(v) - stick, 0.0), v)
+                x += v * h
+            q[row], dq[row], tau[row] = x, v, torque
 
-    def hear(self, batch: Sequence[can.Message], now: float) -> None:
+    def hear(self, frames: Sequence[tuple[int, bytes]], now: float) -> None:
         """Note when each motor last heard a frame, before its watchdog looks.
 
         Real firmware hears a frame the moment it arrives; a simulated one may only run
@@ -269,20 +305,21 @@ class SimulatedChannel:
         """
         if self._timeout is None:
             return
-        for msg in batch:
-            row = self.row_of.get(msg.arbitration_id)
+        for can_id, _ in frames:
+            row = self.row_of.get(can_id & CAN_EFF_MASK)
             if row is not None and not self.motors[row].silent:
                 self._heard[row] = now
 
     def _watchdog(self, now: float) -> None:
         assert self._timeout is not None
-        lost = self.enabled & (now - self._heard > self._timeout)
-        for row in np.flatnonzero(lost):
-            self.cmd[row] = 0.0
-            if self.fmt[row] is ReplyFormat.DAMIAO:
-                self.error[row] = DAMIAO_COMM_LOST
-                self.enabled[row] = False
-                self._dirty = True
+        timeout, heard = self._timeout, self._heard
+        for row, on in enumerate(self.enabled):
+            if on and now - heard[row] > timeout:
+                self.cmd[row] = [0.0] * 5
+                if self._damiao[row]:
+                    self.error[row] = DAMIAO_COMM_LOST
+                    self.enabled[row] = False
+                    self._dirty = True
 
     def check_trip(self, row: int) -> None:
         """The firmware's over-temperature protection."""
@@ -296,95 +333,91 @@ class SimulatedChannel:
         self.enabled[row] = False
 
     # ------------------------------------------------------------------ frames
-    def handle(self, batch: Sequence[can.Message]) -> list[can.Message]:
-        """Act on a batch of frames; return the replies to send."""
-        command_rows: list[int] = []
-        command_data: list[bytes] = []
+    def handle(self, frames: Sequence[tuple[int, bytes]]) -> list[tuple[int, bytes]]:
+        """Act on a batch of frames, in order; return the replies to send."""
+        row_of, motors, enabled, tables = self.row_of, self.motors, self.enabled, self._tables
         answer: list[int] = []
-        for msg in batch:
-            if msg.is_extended_id or msg.is_remote_frame or msg.is_error_frame:
-                continue
-            row = self.row_of.get(msg.arbitration_id)
-            if row is None:
-                continue  # not addressed to any of these motors
-            motor = self.motors[row]
-            if motor.silent:
-                continue
+        for can_id, data in frames:
+            if can_id & _NOT_STANDARD_DATA:
+                continue  # extended, remote or error frame: no motor's
+            row = row_of.get(can_id)
+            if row is None or motors[row].silent:
+                continue  # not addressed to any of these motors, or unplugged
             self.frames += 1
             self._heard[row] = self._last
-            data = bytes(msg.data)
             if len(data) != FRAME_BYTES:
                 continue  # the firmware drops frames of the wrong length
-            kind = special_kind(data)
-            if kind is Special.CLEAR_ERROR and self.fmt[row] is not ReplyFormat.DAMIAO:
-                kind = None  # only Damiao knows this one: the others take it as a command
-            if kind is not None:
-                self._dirty = True
-            if kind is Special.ENTER_MOTOR_MODE:
-                if self.error[row] == 0:
-                    self.enabled[row] = True
-                    self.cmd[row] = 0.0
-            elif kind is Special.EXIT_MOTOR_MODE:
-                self.enabled[row] = False
-                self.cmd[row] = 0.0
-            elif kind is Special.SET_ZERO:
-                self.zero[row] = self.q[row]
-                self.zero_sets[row] += 1
-            elif kind is Special.CLEAR_ERROR:
-                self.error[row] = 0
-                self.check_trip(row)
-            elif self.enabled[row]:
-                command_rows.append(row)
-                command_data.append(data)
+            last = data[7]
+            if (last in SPECIAL_BYTES and data[:7] == _FF7
+                    and (last != Special.CLEAR_ERROR or self._damiao[row])):
+                # Only Damiao knows clear-error: the others take it as a command.
+                self._special(row, Special(last))
+            elif enabled[row]:
+                w = int.from_bytes(data, "big")
+                tb = tables[row]
+                c = self.cmd[row]
+                c[POSITION] = tb.p[w >> 48] + self.zero[row]
+                c[VELOCITY] = tb.v[(w >> 36) & 0xFFF]
+                c[STIFFNESS] = tb.kp[(w >> 24) & 0xFFF]
+                c[DAMPING] = tb.kd[(w >> 12) & 0xFFF]
+                c[EFFORT] = tb.t[w & 0xFFF]
             answer.append(row)
-        if command_rows:
-            frames = np.frombuffer(b"".join(command_data), dtype=np.uint8).reshape(-1, 8)
-            if command_rows == self._all_rows:
-                idx: NDArray[np.intp] | slice = slice(None)
-                ranges = self.map.ranges
-            else:
-                idx = np.array(command_rows, dtype=np.intp)
-                ranges = self.map.ranges.take(idx)
-            c = decode_commands(frames, ranges)
-            self.cmd[idx, POSITION] = c.p + self.zero[idx]
-            self.cmd[idx, VELOCITY] = c.v
-            self.cmd[idx, STIFFNESS] = c.kp
-            self.cmd[idx, DAMPING] = c.kd
-            self.cmd[idx, EFFORT] = c.t
         return self._replies(answer)
 
-    def _replies(self, rows: list[int]) -> list[can.Message]:
+    def _special(self, row: int, kind: Special) -> None:
+        self._dirty = True
+        if kind is Special.ENTER_MOTOR_MODE:
+            if self.error[row] == 0:
+                self.enabled[row] = True
+                self.cmd[row] = [0.0] * 5
+        elif kind is Special.EXIT_MOTOR_MODE:
+            self.enabled[row] = False
+            self.cmd[row] = [0.0] * 5
+        elif kind is Special.SET_ZERO:
+            self.zero[row] = self.q[row]
+            self.zero_sets[row] += 1
+        elif kind is Special.CLEAR_ERROR:
+            self.error[row] = 0
+            self.check_trip(row)
+
+    def _replies(self, rows: list[int]) -> list[tuple[int, bytes]]:
         """One reply per row, each in its motor's form."""
         if not rows:
             return []
         if self._dirty:
             self._refresh_header()
-        if rows == self._all_rows:
-            idx: NDArray[np.intp] | slice = slice(None)
-            ranges = self.map.ranges
-            out = self._reply
-        else:
-            idx = np.array(rows, dtype=np.intp)
-            ranges = self.map.ranges.take(idx)
-            out = np.empty((len(rows), FRAME_BYTES), dtype=np.uint8)
-        pack_replies(self.q[idx] - self.zero[idx], self.dq[idx], self.tau[idx], ranges,
-                     self._header[idx], out)
-        raw = out.tobytes()
-        return [
-            can.Message(arbitration_id=self.reply_ids[r], data=raw[8 * k:8 * k + self.width[r]],
-                        is_extended_id=False)
-            for k, r in enumerate(rows)
-        ]
+        word = self._counts.word
+        out: list[tuple[int, bytes]] = []
+        for r in rows:
+            w = self._header[r] | word(self._tables[r], self.q[r] - self.zero[r], self.dq[r],
+                                       self.tau[r])
+            data = w.to_bytes(8, "big")
+            out.append((self.reply_ids[r], data if self.width[r] == FRAME_BYTES else data[:6]))
+        return out
 
     def _refresh_header(self) -> None:
         """Recompute bytes 0, 6, 7 of every reply (after a state or temperature change)."""
-        dm_state = np.where(self.error != 0, self.error,
+        error = np.array(self.error, dtype=np.int64)
+        dm_state = np.where(error != 0, error,
                             np.where(self.enabled, DAMIAO_ENABLED, DAMIAO_DISABLED))
         status = np.where(self._fmt_codes == FORMAT_CODES[ReplyFormat.DAMIAO], dm_state,
-                          self.error)
-        self._header = reply_header(self._fmt_codes, self.ids, status, self.temperature,
-                                    self.mos_temperature)
+                          error)
+        header = reply_header(self._fmt_codes, np.array(self.ids, dtype=np.int64), status,
+                              np.array(self.temperature), np.array(self.mos_temperature))
+        self._header = [(int(b0) << 56) | (int(b6) << 8) | int(b7) for b0, b6, b7 in header]
         self._dirty = False
+
+
+def raw_id(msg: can.Message) -> int:
+    """A python-can message's id in SocketCAN's form (with the EFF/RTR/ERR flags)."""
+    can_id = int(msg.arbitration_id)
+    if msg.is_extended_id:
+        can_id |= CAN_EFF_FLAG
+    if msg.is_remote_frame:
+        can_id |= CAN_RTR_FLAG
+    if msg.is_error_frame:
+        can_id |= CAN_ERR_FLAG
+    return can_id
 
 
 def _ordinary_thread() -> None:
