@@ -216,6 +216,8 @@ def bench_driver_tick(motors: int, ticks: int, folder: Path) -> str:
         cmd[:, 4] = 0.5
         period = 0.002
         driver_us: list[float] = []
+        pids = _firmware_pids(hw)
+        fw0 = _cpu_ns(pids)
         t0 = time.perf_counter()
         for k in range(ticks):
             t = time.perf_counter() - t0
@@ -224,6 +226,8 @@ def bench_driver_tick(motors: int, ticks: int, folder: Path) -> str:
             hw.write(cmd, t)
             driver_us.append((time.thread_time_ns() - c0) / 1000.0)
             _sleep_until(t0 + (k + 1) * period)
+        firmware_us = (_cpu_ns(pids) - fw0) / 1000.0 / ticks
+        late = hw.counters.late_replies
         buses = [(b.bus, b.messages) for b in hw._buses if b.bus is not None]
         window = hw.spec.reply_window_ms / 1000.0
         base_us: list[float] = []
@@ -234,14 +238,32 @@ def bench_driver_tick(motors: int, ticks: int, folder: Path) -> str:
             base_us.append((time.thread_time_ns() - c0) / 1000.0)
             _sleep_until(t0 + (k + 1) * period)
         faults = int(hw.state.motor_fault.sum())
-        missed = hw.counters.missed_replies
     finally:
         hw.stop()
     d50, d99 = _percentile(driver_us, 0.5), _percentile(driver_us, 0.99)
     b50, b99 = _percentile(base_us, 0.5), _percentile(base_us, 0.99)
+    sent = ticks * motors
     return (f"  {motors:>6}  {d50:>9.0f} {d99:>9.0f}   {b50:>9.0f} {b99:>9.0f}   "
-            f"{d50 / b50:>5.2f}x   {d50 - b50:>8.0f}   ({missed} replies after the window, "
-            f"{faults} motors faulted at the end)")
+            f"{d50 / b50:>5.2f}x   {d50 - b50:>8.0f}   {firmware_us:>9.0f} "
+            f"{firmware_us / (period * 1e6):>6.0%}   ({late} of {sent} replies after the "
+            f"window, {faults} motors faulted at the end)")
+
+
+def _firmware_pids(hw: MitCanHardware) -> list[int]:
+    """The pids of the simulated firmware processes (not their launcher, which waits)."""
+    pids = getattr(hw.sim, "pids", {})
+    return [pid for name, pid in pids.items() if name != "launcher"]
+
+
+def _cpu_ns(pids: list[int]) -> int:
+    """CPU time the processes ran, ns (``/proc/PID/schedstat``: the scheduler's own sum)."""
+    total = 0
+    for pid in pids:
+        try:
+            total += int(Path(f"/proc/{pid}/schedstat").read_text().split()[0])
+        except (OSError, ValueError, IndexError):
+            pass
+    return total
 
 
 def _sleep_until(deadline: float) -> None:
@@ -271,9 +293,10 @@ def _bare_exchange(buses: list[tuple[Any, list[Any]]], window: float) -> None:
 def bench_driver(ticks: int) -> None:
     """Print the driver-cost table for 12 and 23 motors."""
     print(f"\ndriver per tick: CPU time of the driver's thread (µs, {ticks} ticks at ~500 Hz; "
-          "the firmware runs in other processes)")
+          "the firmware runs in other processes); firmware: the CPU time of all its "
+          "processes per tick, and that as a share of one CPU")
     print(f"  {'motors':>6}  {'driver p50':>9} {'p99':>9}   {'python-can':>9} {'p99':>9}   "
-          f"{'ratio':>6}   {'on top':>8}")
+          f"{'ratio':>6}   {'on top':>8}   {'firmware':>9} {'share':>6}")
     with tempfile.TemporaryDirectory() as tmp:
         for motors in (LEGS, 23):
             print(bench_driver_tick(motors, ticks, Path(tmp)), flush=True)
