@@ -36,6 +36,10 @@ CAN_EFF_MASK = 0x1FFFFFFF
 FRAME = struct.Struct("=IB3x8s")
 """SocketCAN's ``struct can_frame``."""
 FRAME_SIZE = FRAME.size
+_HEAD = struct.Struct("=IB")
+"""The id and length at the start of a ``struct can_frame``."""
+_DONTWAIT = socket.MSG_DONTWAIT
+_time = time.time
 
 
 def bus_pair(channel: str) -> tuple[socket.socket, socket.socket]:
@@ -56,15 +60,21 @@ class SocketPairBus(can.BusABC):
         self._sock = sock
         self._out = bytearray(FRAME_SIZE)
         self._in = bytearray(FRAME_SIZE)
-        self._view = memoryview(self._in)
         self._poll = select.poll()
         self._poll.register(sock.fileno(), select.POLLIN)
         self._closed = False
+        self._unfiltered = True
+        """No filters set: every frame is one the caller wants (python-can need not look)."""
         super().__init__(channel=channel, **kwargs)
 
     def fileno(self) -> int:
         """The socket's descriptor (for select/poll over several buses)."""
         return self._sock.fileno()
+
+    def _apply_filters(self, filters: can.typechecking.CanFilters | None) -> None:
+        # Filtering stays python-can's (in BusABC.recv); we only note whether there is any,
+        # so that a frame need not be matched against no filters.
+        self._unfiltered = not filters
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         """Write one frame; a full socket buffer or a dead peer is a :class:`can.CanError`."""
@@ -78,7 +88,7 @@ class SocketPairBus(can.BusABC):
         data = msg.data
         FRAME.pack_into(self._out, 0, can_id, len(data), data)
         try:
-            self._sock.send(self._out, socket.MSG_DONTWAIT)
+            self._sock.send(self._out, _DONTWAIT)
         except BlockingIOError as exc:
             raise can.CanOperationError("transmit buffer full") from exc
         except OSError as exc:
@@ -87,8 +97,9 @@ class SocketPairBus(can.BusABC):
     def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
         if self._closed:
             raise can.CanOperationError("the other end closed the bus")
+        buf = self._in
         try:
-            n = self._sock.recv_into(self._in, FRAME_SIZE, socket.MSG_DONTWAIT)
+            n = self._sock.recv_into(buf, FRAME_SIZE, _DONTWAIT)
         except BlockingIOError:
             if timeout == 0.0:
                 return None, False
@@ -96,7 +107,7 @@ class SocketPairBus(can.BusABC):
             if not self._poll.poll(ms):
                 return None, False
             try:
-                n = self._sock.recv_into(self._in, FRAME_SIZE, socket.MSG_DONTWAIT)
+                n = self._sock.recv_into(buf, FRAME_SIZE, _DONTWAIT)
             except BlockingIOError:
                 return None, False
             except OSError as exc:
@@ -106,20 +117,20 @@ class SocketPairBus(can.BusABC):
         if n == 0:
             self._closed = True
             raise can.CanOperationError("the other end closed the bus")
-        can_id, length = FRAME.unpack_from(self._in)[:2]
-        length = min(length, 8)
+        can_id, length = _HEAD.unpack_from(buf)
+        if length > 8:
+            length = 8
         msg = can.Message(
-            timestamp=time.time(),
+            timestamp=_time(),
             arbitration_id=can_id & CAN_EFF_MASK,
             is_extended_id=bool(can_id & CAN_EFF_FLAG),
             is_remote_frame=bool(can_id & CAN_RTR_FLAG),
             is_error_frame=bool(can_id & CAN_ERR_FLAG),
             dlc=length,
-            data=self._view[8:8 + length].tobytes(),
+            data=buf[8:8 + length],  # a new bytearray: what can.Message keeps as it is
             channel=self._channel,
-            check=False,
         )
-        return msg, False
+        return msg, self._unfiltered
 
     def shutdown(self) -> None:
         """Close the socket."""
