@@ -7,12 +7,14 @@
    temperatures). Both encode the same commands; the bench checks they agree to one count.
 2. **Driver per tick**: the ``mit_can`` driver on 12 (bar_lite's legs, two buses of six)
    and 23 motors (``configs/bar_lite_can.yaml``, four buses), the simulated firmware in
-   its own processes behind socket-pair buses. Measured: the CPU time of the driver's
+   its own processes behind socket-pair buses, the bench pinned to its last CPU (real time
+   where permitted) as ``bar run`` pins the loop. Measured: the CPU time of the driver's
    thread for one ``read`` + ``write`` (``time.thread_time``: the firmware's processes and
    the time spent blocked waiting for replies are not in it), against a baseline measured
    in the same run on the same buses and firmware: bare python-can sending the same
    encoded frames and receiving the same replies (``bus.send`` per frame, ``bus.recv``
-   until every reply came). The ratio is the driver's cost over python-can's own.
+   until every reply came). The ratio is the driver's cost over python-can's own. Beside
+   it, the CPU time of the firmware processes per tick (``/proc/PID/schedstat``).
 3. **bar run**: ``--motors`` 12 or 23 (default 23) simulated motors, run by ``bar run`` as
    a user runs it, for ``--seconds`` through damp → load → standby → locomotion → damp,
    with ``--summary``. Printed: achieved rate, period jitter, tick work, overruns, motor
@@ -36,6 +38,7 @@ if sys.path and Path(sys.path[0] or ".").resolve() == Path(__file__).resolve().p
     sys.path.pop(0)
 
 import argparse
+import contextlib
 import json
 import logging
 import os
@@ -259,10 +262,8 @@ def _cpu_ns(pids: list[int]) -> int:
     """CPU time the processes ran, ns (``/proc/PID/schedstat``: the scheduler's own sum)."""
     total = 0
     for pid in pids:
-        try:
+        with contextlib.suppress(OSError, ValueError, IndexError):  # a process gone
             total += int(Path(f"/proc/{pid}/schedstat").read_text().split()[0])
-        except (OSError, ValueError, IndexError):
-            pass
     return total
 
 
@@ -295,11 +296,32 @@ def bench_driver(ticks: int) -> None:
     print(f"\ndriver per tick: CPU time of the driver's thread (µs, {ticks} ticks at ~500 Hz; "
           "the firmware runs in other processes); firmware: the CPU time of all its "
           "processes per tick, and that as a share of one CPU")
+    placed = _place_like_bar_run()
+    print(f"  the driver's thread: {placed} (as bar run places the loop: the firmware then "
+          "runs on the other CPUs)")
     print(f"  {'motors':>6}  {'driver p50':>9} {'p99':>9}   {'python-can':>9} {'p99':>9}   "
           f"{'ratio':>6}   {'on top':>8}   {'firmware':>9} {'share':>6}")
     with tempfile.TemporaryDirectory() as tmp:
         for motors in (LEGS, 23):
             print(bench_driver_tick(motors, ticks, Path(tmp)), flush=True)
+
+
+def _place_like_bar_run() -> str:
+    """Pin this process to its last CPU, at SCHED_FIFO 80 where permitted (as bar run does),
+    so that the firmware processes, started after, go to the CPUs it leaves."""
+    done: list[str] = []
+    try:
+        cpu = max(os.sched_getaffinity(0))
+        os.sched_setaffinity(0, {cpu})
+        done.append(f"pinned to CPU {cpu}")
+    except (AttributeError, OSError):
+        done.append("not pinned")
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(80))
+        done.append("SCHED_FIFO 80")
+    except (AttributeError, OSError):
+        done.append("normal scheduling (real time not permitted)")
+    return ", ".join(done)
 
 
 def bench_run(seconds: float, motors: int) -> None:

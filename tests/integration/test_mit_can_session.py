@@ -70,10 +70,10 @@ def host_stalled(summary_file: Path) -> bool:
 def firmware_starved(summary_file: Path) -> bool:
     """Whether the simulated firmware, not the driver, fell behind on a loaded machine.
 
-    Its four processes share one CPU with whatever else runs there; when that CPU is
-    saturated a third of the replies come after the tick's window and some motor stays
-    silent past the reply timeout. Such a run (every fault a silence, many late replies) is
-    run again once; any other fault fails at once.
+    Its four processes share one CPU with whatever else runs there (other sessions' real
+    time processes too); when that CPU is saturated many replies come after the tick's
+    window and some motor stays silent past the reply timeout. Such a run (every fault a
+    silence, a tenth of the replies late) is run again once; any other fault fails at once.
     """
     if not summary_file.exists():
         return False
@@ -84,31 +84,13 @@ def firmware_starved(summary_file: Path) -> bool:
     return bool(faults) and all(m.startswith("no reply") for m in faults) and late > 0.1 * sent
 
 
-def patient_copy(tmp_path: Path) -> Path:
-    """bar_lite_can.yaml with a 250 ms reply timeout instead of 30 ms.
-
-    The four firmware processes simulating 23 motors share one of this machine's two cores
-    with the test runner; on a slow or busy machine a third of their replies come late and
-    one falls silent past 30 ms now and then. That measures the machine, not the session;
-    the reply timeout's own behaviour is tested below (a killed firmware process).
-    """
-    text = CONFIG.read_text()
-    old = "reply_timeout_ms: 30 "
-    assert old in text
-    text = text.replace(old, "reply_timeout_ms: 250 ")
-    text = text.replace("hardware:", f"mode_manager:\n  statechart: {ROOT}/statecharts/"
-                        "mode_manager.yaml\n\nhardware:", 1)
-    path = tmp_path / "bar_lite_can.yaml"
-    path.write_text(text)
-    return path
-
-
 def test_the_documented_session_reaches_locomotion_without_a_fault(tmp_path: Path) -> None:
+    # The shipped file, its 30 ms reply timeout included: the simulated firmware answers
+    # well inside it on this machine now, loaded too (docs/performance.md).
     summary_file = tmp_path / "run.json"
-    config = patient_copy(tmp_path)
-    r = bar_run(str(config), "--script", DOCUMENTED, "--summary", str(summary_file))
+    r = bar_run(str(CONFIG), "--script", DOCUMENTED, "--summary", str(summary_file))
     if r.returncode != 0 and (host_stalled(summary_file) or firmware_starved(summary_file)):
-        r = bar_run(str(config), "--script", DOCUMENTED, "--summary", str(summary_file))
+        r = bar_run(str(CONFIG), "--script", DOCUMENTED, "--summary", str(summary_file))
     out = r.stdout
     assert r.returncode == 0, out + r.stderr
     assert "safety fault" not in out and "motor fault" not in out
