@@ -296,14 +296,36 @@ def bench_driver(ticks: int) -> None:
     print(f"\ndriver per tick: CPU time of the driver's thread (µs, {ticks} ticks at ~500 Hz; "
           "the firmware runs in other processes); firmware: the CPU time of all its "
           "processes per tick, and that as a share of one CPU")
+    before = _placement()
     placed = _place_like_bar_run()
     print(f"  the driver's thread: {placed} (as bar run places the loop: the firmware then "
           "runs on the other CPUs)")
     print(f"  {'motors':>6}  {'driver p50':>9} {'p99':>9}   {'python-can':>9} {'p99':>9}   "
           f"{'ratio':>6}   {'on top':>8}   {'firmware':>9} {'share':>6}")
-    with tempfile.TemporaryDirectory() as tmp:
-        for motors in (LEGS, 23):
-            print(bench_driver_tick(motors, ticks, Path(tmp)), flush=True)
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            for motors in (LEGS, 23):
+                print(bench_driver_tick(motors, ticks, Path(tmp)), flush=True)
+    finally:
+        _restore(before)  # the bar run started next must not inherit them
+
+
+def _placement() -> tuple[set[int], int, int] | None:
+    try:
+        return (set(os.sched_getaffinity(0)), os.sched_getscheduler(0),
+                os.sched_getparam(0).sched_priority)
+    except (AttributeError, OSError):
+        return None
+
+
+def _restore(placement: tuple[set[int], int, int] | None) -> None:
+    if placement is None:
+        return
+    cpus, policy, priority = placement
+    with contextlib.suppress(AttributeError, OSError):
+        os.sched_setscheduler(0, policy, os.sched_param(priority))
+    with contextlib.suppress(AttributeError, OSError):
+        os.sched_setaffinity(0, cpus)
 
 
 def _place_like_bar_run() -> str:
