@@ -8,6 +8,8 @@
 * :mod:`~bar.hardware.mit.faults` — which motors are faulted and why;
 * :mod:`~bar.hardware.mit.sim_motors` — simulated firmware (threads on python-can's
   ``virtual`` bus, for unit tests);
+* :mod:`~bar.hardware.mit.sim_codec` — the simulated firmware's codec as tables (the same
+  frames, one at a time);
 * :mod:`~bar.hardware.mit.sim_process` — the simulated firmware in its own processes;
 * :mod:`~bar.hardware.mit.socket_bus` — the socket-pair CAN bus between the two;
 * :mod:`~bar.hardware.mit.canbus` — opening buses with plain errors, scanning for ids.
