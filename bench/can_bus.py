@@ -7,12 +7,14 @@
    temperatures). Both encode the same commands; the bench checks they agree to one count.
 2. **Driver per tick**: the ``mit_can`` driver on 12 (bar_lite's legs, two buses of six)
    and 23 motors (``configs/bar_lite_can.yaml``, four buses), the simulated firmware in
-   its own processes behind socket-pair buses. Measured: the CPU time of the driver's
+   its own processes behind socket-pair buses, the bench pinned to its last CPU (real time
+   where permitted) as ``bar run`` pins the loop. Measured: the CPU time of the driver's
    thread for one ``read`` + ``write`` (``time.thread_time``: the firmware's processes and
    the time spent blocked waiting for replies are not in it), against a baseline measured
    in the same run on the same buses and firmware: bare python-can sending the same
    encoded frames and receiving the same replies (``bus.send`` per frame, ``bus.recv``
-   until every reply came). The ratio is the driver's cost over python-can's own.
+   until every reply came). The ratio is the driver's cost over python-can's own. Beside
+   it, the CPU time of the firmware processes per tick (``/proc/PID/schedstat``).
 3. **bar run**: ``--motors`` 12 or 23 (default 23) simulated motors, run by ``bar run`` as
    a user runs it, for ``--seconds`` through damp → load → standby → locomotion → damp,
    with ``--summary``. Printed: achieved rate, period jitter, tick work, overruns, motor
@@ -36,6 +38,7 @@ if sys.path and Path(sys.path[0] or ".").resolve() == Path(__file__).resolve().p
     sys.path.pop(0)
 
 import argparse
+import contextlib
 import json
 import logging
 import os
@@ -216,6 +219,8 @@ def bench_driver_tick(motors: int, ticks: int, folder: Path) -> str:
         cmd[:, 4] = 0.5
         period = 0.002
         driver_us: list[float] = []
+        pids = _firmware_pids(hw)
+        fw0 = _cpu_ns(pids)
         t0 = time.perf_counter()
         for k in range(ticks):
             t = time.perf_counter() - t0
@@ -224,6 +229,8 @@ def bench_driver_tick(motors: int, ticks: int, folder: Path) -> str:
             hw.write(cmd, t)
             driver_us.append((time.thread_time_ns() - c0) / 1000.0)
             _sleep_until(t0 + (k + 1) * period)
+        firmware_us = (_cpu_ns(pids) - fw0) / 1000.0 / ticks
+        late = hw.counters.late_replies
         buses = [(b.bus, b.messages) for b in hw._buses if b.bus is not None]
         window = hw.spec.reply_window_ms / 1000.0
         base_us: list[float] = []
@@ -234,14 +241,30 @@ def bench_driver_tick(motors: int, ticks: int, folder: Path) -> str:
             base_us.append((time.thread_time_ns() - c0) / 1000.0)
             _sleep_until(t0 + (k + 1) * period)
         faults = int(hw.state.motor_fault.sum())
-        missed = hw.counters.missed_replies
     finally:
         hw.stop()
     d50, d99 = _percentile(driver_us, 0.5), _percentile(driver_us, 0.99)
     b50, b99 = _percentile(base_us, 0.5), _percentile(base_us, 0.99)
+    sent = ticks * motors
     return (f"  {motors:>6}  {d50:>9.0f} {d99:>9.0f}   {b50:>9.0f} {b99:>9.0f}   "
-            f"{d50 / b50:>5.2f}x   {d50 - b50:>8.0f}   ({missed} replies after the window, "
-            f"{faults} motors faulted at the end)")
+            f"{d50 / b50:>5.2f}x   {d50 - b50:>8.0f}   {firmware_us:>9.0f} "
+            f"{firmware_us / (period * 1e6):>6.0%}   ({late} of {sent} replies after the "
+            f"window, {faults} motors faulted at the end)")
+
+
+def _firmware_pids(hw: MitCanHardware) -> list[int]:
+    """The pids of the simulated firmware processes (not their launcher, which waits)."""
+    pids = getattr(hw.sim, "pids", {})
+    return [pid for name, pid in pids.items() if name != "launcher"]
+
+
+def _cpu_ns(pids: list[int]) -> int:
+    """CPU time the processes ran, ns (``/proc/PID/schedstat``: the scheduler's own sum)."""
+    total = 0
+    for pid in pids:
+        with contextlib.suppress(OSError, ValueError, IndexError):  # a process gone
+            total += int(Path(f"/proc/{pid}/schedstat").read_text().split()[0])
+    return total
 
 
 def _sleep_until(deadline: float) -> None:
@@ -271,12 +294,56 @@ def _bare_exchange(buses: list[tuple[Any, list[Any]]], window: float) -> None:
 def bench_driver(ticks: int) -> None:
     """Print the driver-cost table for 12 and 23 motors."""
     print(f"\ndriver per tick: CPU time of the driver's thread (µs, {ticks} ticks at ~500 Hz; "
-          "the firmware runs in other processes)")
+          "the firmware runs in other processes); firmware: the CPU time of all its "
+          "processes per tick, and that as a share of one CPU")
+    before = _placement()
+    placed = _place_like_bar_run()
+    print(f"  the driver's thread: {placed} (as bar run places the loop: the firmware then "
+          "runs on the other CPUs)")
     print(f"  {'motors':>6}  {'driver p50':>9} {'p99':>9}   {'python-can':>9} {'p99':>9}   "
-          f"{'ratio':>6}   {'on top':>8}")
-    with tempfile.TemporaryDirectory() as tmp:
-        for motors in (LEGS, 23):
-            print(bench_driver_tick(motors, ticks, Path(tmp)), flush=True)
+          f"{'ratio':>6}   {'on top':>8}   {'firmware':>9} {'share':>6}")
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            for motors in (LEGS, 23):
+                print(bench_driver_tick(motors, ticks, Path(tmp)), flush=True)
+    finally:
+        _restore(before)  # the bar run started next must not inherit them
+
+
+def _placement() -> tuple[set[int], int, int] | None:
+    try:
+        return (set(os.sched_getaffinity(0)), os.sched_getscheduler(0),
+                os.sched_getparam(0).sched_priority)
+    except (AttributeError, OSError):
+        return None
+
+
+def _restore(placement: tuple[set[int], int, int] | None) -> None:
+    if placement is None:
+        return
+    cpus, policy, priority = placement
+    with contextlib.suppress(AttributeError, OSError):
+        os.sched_setscheduler(0, policy, os.sched_param(priority))
+    with contextlib.suppress(AttributeError, OSError):
+        os.sched_setaffinity(0, cpus)
+
+
+def _place_like_bar_run() -> str:
+    """Pin this process to its last CPU, at SCHED_FIFO 80 where permitted (as bar run does),
+    so that the firmware processes, started after, go to the CPUs it leaves."""
+    done: list[str] = []
+    try:
+        cpu = max(os.sched_getaffinity(0))
+        os.sched_setaffinity(0, {cpu})
+        done.append(f"pinned to CPU {cpu}")
+    except (AttributeError, OSError):
+        done.append("not pinned")
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(80))
+        done.append("SCHED_FIFO 80")
+    except (AttributeError, OSError):
+        done.append("normal scheduling (real time not permitted)")
+    return ", ".join(done)
 
 
 def bench_run(seconds: float, motors: int) -> None:
