@@ -68,6 +68,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--runner-timeout", type=positive_seconds, default=WAIT_S, metavar="S",
                    help="wall seconds the lockstep waits for one answer of a runner process "
                         f"before the run ends with an error (default {WAIT_S:g})")
+    p.add_argument("--runner-start", choices=("background", "upfront"), default="background",
+                   help="start the runner process while the session's first seconds run, the "
+                        "simulation waiting for it only where it is needed (background, the "
+                        "default), or wait for it before the session begins (upfront)")
     p.add_argument("--realtime", action="store_true", help="pace the run to the wall clock")
     p.add_argument("--viewer", action="store_true",
                    help="show MuJoCo's viewer; its key 9 releases the support")
@@ -159,6 +163,13 @@ def format_summary(summary: SessionSummary) -> str:
             lines.append(f"  lockstep: waited {ls['waits']}× for the runner "
                          f"({ls['wall_waiting_s']:.3f} s of wall time), sent the state again "
                          f"{ls.get('resends', 0)}×, {ls['timeouts']} timeouts")
+        up = remote.get("came_up_after_s")
+        if "started_in_background" in remote:
+            came = f"came up {up:.2f} s after it was started" if up is not None else \
+                "never came up"
+            how = "in the background" if remote["started_in_background"] else "before the session"
+            lines.append(f"  runner process started {how}; {came}; the simulation waited "
+                         f"{remote.get('lockstep', {}).get('start_wait_s', 0.0):.3f} s for it")
     if summary.base:
         lines.append(format_base(summary.base))
     piano = summary.piano
@@ -276,7 +287,8 @@ def _run(args: argparse.Namespace, script: list[ScriptEvent], loop: ControlLoop,
         if runner_mode != "none" or args.runner == "none":
             remote_runner = start_remote_runner(loop, args.config, runner_mode,
                                                 cancelled=STOPS.requested,
-                                                wait_s=args.runner_timeout)
+                                                wait_s=args.runner_timeout,
+                                                background=args.runner_start == "background")
             if remote_runner.mode != runner_mode and not args.quiet:
                 err.say(f"bar sim: {remote_runner.note}")
         bridge = remote_runner.bridge if remote_runner is not None else None

@@ -45,7 +45,16 @@ is failed (:meth:`~bar.controllers.remote_policy.RemotePolicyController.fail`) s
 controller manager falls back to its soft fallback controller and the mode manager follows,
 as on any controller fault. The lockstep does not wait again after that.
 
-It never waits for a runner that is not there: not while the runner's Zenoh liveliness
+**A runner still starting** (``starting``, a :class:`RunnerStart`: bar sim starts the
+runner process in the background, so that its start-up overlaps the session's first
+seconds). At the first policy step the lockstep would wait for, a runner that has not come
+up yet is waited for — in wall time, the simulated clock standing still — then sent that
+step's inputs again at once (it was not there to hear them), and the step is waited for as
+any other. Whether the runner came up long before or just now, it answers the same steps
+with the same commands. Past ``wait_s`` without it, or once its process has exited, that
+is an error exactly like an unanswered step (the controller fails, the robot goes soft).
+
+Otherwise it never waits for a runner that is not there: not while the runner's Zenoh liveliness
 token is absent (a killed runner's disappears when its connection drops; the token is
 checked every 50 ms during a wait too); such a step counts in ``skipped_not_alive`` and the
 staleness rules take over (they run on the control clock in the controller, so a runner
@@ -62,7 +71,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 from bar.control import LifecycleState
 from bar.controllers.remote_policy import RemotePolicyController
@@ -102,11 +111,14 @@ class LockstepStats:
     answered_before_wait: int = 0
     """Policy steps whose answer had arrived before the tick ended: no wait at all."""
     longest_wait_s: float = 0.0
+    start_wait_s: float = 0.0
+    """Wall seconds the simulation stood still for a runner that had not come up yet."""
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready. ``mean_wait_ms``: the per-policy-step round trip the sim waited."""
         mean = self.wall_waiting_s / self.waits if self.waits else 0.0
         return {"waits": self.waits, "wall_waiting_s": round(self.wall_waiting_s, 6),
+                "start_wait_s": round(self.start_wait_s, 6),
                 "timeouts": self.timeouts, "resends": self.resends,
                 "resent_waits": self.resent_waits,
                 "skipped_not_alive": self.skipped_not_alive,
@@ -114,6 +126,22 @@ class LockstepStats:
                 "answered_before_wait": self.answered_before_wait,
                 "mean_wait_ms": round(mean * 1e3, 3),
                 "longest_wait_ms": round(self.longest_wait_s * 1e3, 3)}
+
+
+class RunnerStart(Protocol):
+    """A runner that was started but may not have come up yet (see :class:`RemoteLockstep`)."""
+
+    def wait_up(self, timeout: float) -> bool:
+        """Wait up to ``timeout`` wall seconds for it to come up; whether it ever has."""
+        ...
+
+    def failure(self) -> str:
+        """Why it can no longer come up (its process exited), or ''."""
+        ...
+
+    def started_s_ago(self) -> float:
+        """Wall seconds since it was started."""
+        ...
 
 
 class PolicyStepGate:
@@ -237,8 +265,9 @@ class RemoteLockstep:
                  alive: Callable[[], bool], wait_s: float = WAIT_S,
                  cancelled: Callable[[], bool] | None = None,
                  resend: Callable[[], object] | None = None,
-                 resend_s: float = RESEND_S) -> None:
+                 resend_s: float = RESEND_S, starting: RunnerStart | None = None) -> None:
         self.controller = stack.manager.controller(controller)
+        self.starting = starting
         self.cancelled = cancelled or (lambda: False)
         self.policy_dt = policy_dt
         self.alive = alive
@@ -294,12 +323,51 @@ class RemoteLockstep:
             self.stats.skipped_not_announced += 1
             return
         if not self.alive():
-            self.stats.skipped_not_alive += 1
-            return
+            if self.starting is None or self.starting.wait_up(0.0):
+                self.stats.skipped_not_alive += 1  # it was there and went away
+                return
+            if not self._await_start(t):
+                return
         if self._latest >= t - 1e-9:  # a float read; the answer cannot be taken back
             self.stats.answered_before_wait += 1
             return
         self._wait(t)
+
+    def _await_start(self, t: float) -> bool:
+        """Stand still until the runner, needed at ``t``, comes up; False if it never will."""
+        starting = self.starting
+        assert starting is not None
+        start = time.perf_counter()
+        deadline = start + self.wait_s
+        why = ""
+        log.info("waiting for the policy runner to come up: needed at t = %.3f s, started "
+                 "%.2f s ago", t, starting.started_s_ago())
+        while True:
+            if self.cancelled():
+                return False  # a stop was asked for: the run ends between two ticks
+            if starting.wait_up(max(0.0, min(CANCEL_POLL_S, deadline - time.perf_counter()))):
+                break
+            why = starting.failure()
+            if not why and time.perf_counter() >= deadline:
+                self.stats.timeouts += 1
+                why = (f"it did not come up within {self.wait_s:g} s of wall time of being "
+                       f"needed ({starting.started_s_ago():.1f} s after it was started)")
+            if why:
+                break
+        self.stats.start_wait_s += time.perf_counter() - start
+        if why:
+            self.error = (f"the policy runner was needed at t = {t:.3f} s and {why}; "
+                          f"{self._name} falls back to a soft controller (raise the bound with "
+                          "bar sim --runner-timeout on a very slow machine)")
+            log.error("%s", self.error)
+            if isinstance(self.controller, RemotePolicyController):
+                self.controller.fail(self.error)
+            return False
+        log.info("the policy runner came up; the simulation waited %.3f s for it",
+                 time.perf_counter() - start)
+        if self.resend is not None:
+            self.resend()  # it was not there to hear this step's inputs: at once, not in 20 ms
+        return True
 
     def _answered(self, t: float, timeout: float) -> bool:
         with self._cond:

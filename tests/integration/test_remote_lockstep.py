@@ -1,11 +1,14 @@
 """bar sim's lockstep with a remote runner: waits only for steps the runner answers, sends
 the state again while an answer is late, stops waiting for a runner that went away, ends
 the run with an error (the robot soft) past its bound, and gives the same session on an
-idle and a loaded machine."""
+idle and a loaded machine, and whether the runner process (started in the background)
+comes up before or after the moment it is first needed."""
 
 from __future__ import annotations
 
 import json
+import os
+import signal
 import subprocess
 import sys
 import threading
@@ -15,6 +18,7 @@ from typing import Any
 import pytest
 from loopback import ROOT, on_free_port
 from policy_helpers import free_port, robot_file
+from stop_helpers import ENV, gone, kill_if_alive, read_until, runner_of, wait_for
 
 from bar.runtime import ControlLoop, build_stack
 from bar.runtime.lockstep import RemoteLockstep
@@ -89,15 +93,51 @@ def test_a_runner_that_goes_away_mid_wait_ends_the_wait_without_error(tmp_path: 
 SHORT_SESSION = "0.1:damp,0.2:load,4.3:start_remote,4.8:damp,4.9:quit"
 
 
-def session(tmp_path: Path, name: str) -> dict[str, Any]:
+def session(tmp_path: Path, name: str, *options: str) -> dict[str, Any]:
     """Run the short session with ``bar sim`` on a free port; its summary."""
     config = on_free_port(ROOT / "configs" / "bar_lite.yaml", tmp_path / name)
     summary = tmp_path / f"{name}.json"
     result = subprocess.run([*BAR, "sim", str(config), "--quiet", "--script", SHORT_SESSION,
-                             "--summary", str(summary)], capture_output=True, text=True,
-                            timeout=RUN_BOUND_S, cwd=ROOT)
+                             "--summary", str(summary), *options], capture_output=True,
+                            text=True, timeout=RUN_BOUND_S, cwd=ROOT)
     assert result.returncode == 0, result.stdout + result.stderr
     return json.loads(summary.read_text())  # type: ignore[no-any-return]
+
+
+WAITING = "waiting for the policy runner to come up"  # bar -v sim's log when it stands still
+
+
+def sim_holding_the_runner(tmp_path: Path, name: str, *options: str,
+                           until: str = WAITING) -> tuple[subprocess.Popen[str], int, Path]:
+    """``bar -v sim`` of the short session with its runner process stopped (SIGSTOP) as soon
+    as it is spawned, long before it can come up; read its log until ``until``."""
+    config = on_free_port(ROOT / "configs" / "bar_lite.yaml", tmp_path / name)
+    summary = tmp_path / f"{name}.json"
+    proc = subprocess.Popen([*BAR, "-v", "sim", str(config), "--quiet", "--script",
+                             SHORT_SESSION, "--summary", str(summary), *options], cwd=ROOT,
+                            env=ENV, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    runner = wait_for("the policy runner process", lambda: runner_of(proc.pid))
+    assert isinstance(runner, int)
+    os.kill(runner, signal.SIGSTOP)
+    try:
+        if until:
+            read_until(proc.stderr, until)
+    except BaseException:
+        kill_if_alive(runner)
+        kill_if_alive(proc.pid)
+        raise
+    return proc, runner, summary
+
+
+def finish(proc: subprocess.Popen[str], runner: int) -> tuple[int, str, str]:
+    """Wait for bar sim; its status and output (the runner, if still there, is killed)."""
+    try:
+        out, err = proc.communicate(timeout=RUN_BOUND_S)
+        wait_for("the runner to end with bar sim", lambda: gone(runner), timeout=60)
+        return proc.returncode, out, err
+    finally:
+        kill_if_alive(proc.pid)
+        kill_if_alive(runner)
 
 
 def what_happened(summary: dict[str, Any]) -> dict[str, Any]:
@@ -124,10 +164,60 @@ def test_the_session_is_the_same_with_a_process_burning_cpu_beside_it(tmp_path: 
     assert loaded == idle
 
 
+def test_the_session_is_the_same_whether_the_runner_comes_up_before_or_after_it_is_needed(
+        tmp_path: Path) -> None:
+    # Runner first: the token is waited for before the session begins (the old order).
+    first = session(tmp_path, "upfront", "--runner-start", "upfront")
+    assert first["extra"]["remote_runner"]["lockstep"]["start_wait_s"] == 0.0
+    # Runner after: held stopped until the simulation stands still waiting for it at
+    # START_REMOTE, then let go.
+    proc, runner, summary_path = sim_holding_the_runner(tmp_path, "held")
+    os.kill(runner, signal.SIGCONT)
+    code, out, err = finish(proc, runner)
+    assert code == 0, out + err
+    after = json.loads(summary_path.read_text())
+    remote = after["extra"]["remote_runner"]
+    assert remote["started_in_background"] and remote["lockstep"]["start_wait_s"] > 0
+    assert "the policy runner came up; the simulation waited" in err
+    assert what_happened(after) == what_happened(first)
+    assert what_happened(first)["accepted"] == 25 and first["final_state"] == "finished"
+
+
+def test_a_runner_process_that_dies_before_it_comes_up_ends_the_run_with_an_error_soft(
+        tmp_path: Path) -> None:
+    proc, runner, summary_path = sim_holding_the_runner(tmp_path, "killed", until="")
+    os.kill(runner, signal.SIGKILL)  # dies for real, long before its liveliness token
+    code, out, err = finish(proc, runner)
+    assert code == 1, out + err
+    assert "Traceback" not in out + err
+    assert "the policy runner was needed at t = 4.3" in out
+    assert "bar policy run exited with status -9 before it came up" in out
+    summary = json.loads(summary_path.read_text())
+    assert summary["final_state"] == "damping"  # the fallback, followed by the chart
+    assert [f["failed"] for f in summary["fallbacks"]] == [CONTROLLER]
+    remote = summary["extra"]["remote_runner"]
+    assert remote["came_up_after_s"] is None and remote["commands_accepted"] == 0
+
+
+def test_a_runner_process_that_never_comes_up_ends_the_run_past_the_bound_soft(
+        tmp_path: Path) -> None:
+    proc, runner, summary_path = sim_holding_the_runner(tmp_path, "stuck",
+                                                        "--runner-timeout", "0.5")
+    code, out, err = finish(proc, runner)  # stopped throughout: bar sim kills it at the end
+    assert code == 1, out + err
+    assert "Traceback" not in out + err
+    assert "did not come up within 0.5 s of wall time of being needed" in out
+    summary = json.loads(summary_path.read_text())
+    assert summary["final_state"] == "damping"
+    assert [f["failed"] for f in summary["fallbacks"]] == [CONTROLLER]
+    lockstep = summary["extra"]["remote_runner"]["lockstep"]
+    assert lockstep["timeouts"] == 1 and lockstep["waits"] == 0
+
+
 def test_bar_sim_ends_with_an_error_and_the_robot_soft_when_the_runner_never_answers(
         tmp_path: Path) -> None:
     # The runner listens for joint states on a topic the stack never publishes: it is up
-    # (its liveliness token is there) but never answers.
+    # (its liveliness token is there, waited for before the session) but never answers.
     config = on_free_port(ROOT / "configs" / "bar_lite.yaml", tmp_path)
     text = config.read_text()
     text = text.replace("  controller: remote_policy_controller\n",
@@ -138,7 +228,8 @@ def test_bar_sim_ends_with_an_error_and_the_robot_soft_when_the_runner_never_ans
     config.write_text(text)
     summary_path = tmp_path / "s.json"
     result = subprocess.run([*BAR, "sim", str(config), "--quiet", "--script", SHORT_SESSION,
-                             "--runner-timeout", "0.5", "--summary", str(summary_path)],
+                             "--runner-timeout", "0.5", "--runner-start", "upfront",
+                             "--summary", str(summary_path)],
                             capture_output=True, text=True, timeout=RUN_BOUND_S, cwd=ROOT)
     assert result.returncode == 1, result.stdout + result.stderr
     assert "Traceback" not in result.stderr
