@@ -98,7 +98,7 @@ def test_a_signal_at_any_moment_of_bar_sim_record_leaves_a_readable_mcap_and_no_
         assert isinstance(runner, int)
         wait_for("the runner to end with bar sim", lambda: gone(runner), timeout=30)
         data = _readable(record)
-        if moment != "while waiting for the runner":  # else not a tick has run yet
+        if moment != "while waiting for the runner":  # else perhaps not a tick has run yet
             assert "/control_mode" in data and "/lite/joint_states" in data
         assert json.loads(summary.read_text())["final_state"]
         if moment != "while writing the outputs":
