@@ -214,6 +214,20 @@ def test_a_runner_process_that_never_comes_up_ends_the_run_past_the_bound_soft(
     assert lockstep["timeouts"] == 1 and lockstep["waits"] == 0
 
 
+def test_ctrl_c_while_the_simulation_waits_for_the_runner_to_come_up_ends_the_run_at_once(
+        tmp_path: Path) -> None:
+    # --runner-timeout 600: only the signal can end this wait within the test's bounds.
+    proc, runner, summary_path = sim_holding_the_runner(tmp_path, "interrupted",
+                                                        "--runner-timeout", "600")
+    proc.send_signal(signal.SIGINT)
+    code, out, err = finish(proc, runner)
+    assert code == 130, out + err
+    assert "Traceback" not in out + err
+    assert "the run ended early" in out
+    summary = json.loads(summary_path.read_text())
+    assert not summary["error"] and summary["extra"]["remote_runner"]["lockstep"]["timeouts"] == 0
+
+
 def test_bar_sim_ends_with_an_error_and_the_robot_soft_when_the_runner_never_answers(
         tmp_path: Path) -> None:
     # The runner listens for joint states on a topic the stack never publishes: it is up
