@@ -1,5 +1,9 @@
 """``bar validate`` as a user runs it: the installed console script, in a subprocess.
 
+The console script itself runs for one exit status of each kind (0, 1 and 2); every other
+check runs the same ``main`` in this process (``in_process.bar_main``: no interpreter
+start-up and no re-import of bar per check).
+
 Exit 0 when every file is valid, 1 when any problem was found (every one printed), 2 for
 usage errors or unreadable files; ``--format json`` prints a list of
 {file, line, column, path, message}. No input ever makes it print a traceback.
@@ -14,6 +18,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from in_process import bar_main
 
 REPO = Path(__file__).resolve().parents[2]
 BAR_LITE = REPO / "configs" / "bar_lite.yaml"
@@ -25,15 +30,20 @@ PROBLEM_LINE = re.compile(r"^(?P<file>.+?):(?P<line>\d+):(?P<column>\d+): (?P<re
 FIELDS = {"file", "line", "column", "path", "message"}
 
 
-def bar_validate(*args: str | Path, cwd: Path = REPO) -> subprocess.CompletedProcess[str]:
-    """Run ``bar validate ARGS`` and return the finished process (never a traceback)."""
-    done = subprocess.run(
-        [*COMMAND, "validate", *map(str, args)],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+def bar_validate(*args: str | Path, cwd: Path = REPO,
+                 console_script: bool = False) -> subprocess.CompletedProcess[str]:
+    """``bar validate ARGS``, finished (never a traceback): in this process, or as the
+    installed console script in a subprocess when ``console_script``."""
+    if not console_script:
+        done = bar_main("validate", *args, cwd=cwd)
+    else:
+        done = subprocess.run(
+            [*COMMAND, "validate", *map(str, args)],
+            cwd=cwd,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
     for stream in (done.stdout, done.stderr):
         assert "Traceback" not in stream, stream
         assert "internal error" not in stream, stream
@@ -61,7 +71,7 @@ def test_console_script_is_installed():
 
 
 def test_without_arguments_it_checks_the_shipped_config_and_exits_0():
-    done = bar_validate()
+    done = bar_validate(console_script=True)
     assert done.returncode == 0, done.stdout + done.stderr
     assert done.stdout.splitlines() == ["configs/bar_lite.yaml: OK"]
 
@@ -94,7 +104,7 @@ def test_broken_file_exits_1_and_prints_every_problem_with_its_location(tmp_path
 
 def test_valid_and_broken_files_together_report_each_and_exit_1(tmp_path):
     broken = three_errors(tmp_path)
-    done = bar_validate(BAR_LITE, broken)
+    done = bar_validate(BAR_LITE, broken, console_script=True)
     assert done.returncode == 1
     assert f"{BAR_LITE}: OK" in done.stdout.splitlines()
     assert f"{broken}: 3 problems" in done.stdout.splitlines()
@@ -108,7 +118,7 @@ def test_missing_file_exits_2_and_says_so(tmp_path):
 
 
 def test_missing_file_among_good_ones_still_checks_the_others_and_exits_2(tmp_path):
-    done = bar_validate(BAR_LITE, tmp_path / "nope.yaml")
+    done = bar_validate(BAR_LITE, tmp_path / "nope.yaml", console_script=True)
     assert done.returncode == 2
     assert done.stdout.splitlines() == [f"{BAR_LITE}: OK"]
     assert "cannot read" in done.stderr
