@@ -76,8 +76,11 @@ def test_a_signal_at_any_moment_of_bar_sim_record_leaves_a_readable_mcap_and_no_
     config = bar_lite_on_own_port(tmp_path)
     record, summary = tmp_path / "run.mcap", tmp_path / "summary.json"
     # The plot keeps bar sim writing outputs for a while after the loop's report (matplotlib),
-    # so a signal sent right after "transitions:" arrives while it still writes them.
-    plot = ["--plot", str(tmp_path / "run.png")] if moment == "while writing the outputs" else []
+    # so a signal sent right after "transitions:" arrives while it still writes them. That
+    # moment needs no particular session, only an ended one: a short script that ends in
+    # quit, with the runner process started all the same, instead of the default 21 s.
+    plot = ["--plot", str(tmp_path / "run.png"), "--script", "0.3:damp,1.0:quit",
+            "--runner", "process"] if moment == "while writing the outputs" else []
     proc = spawn("sim", str(config), "--record", str(record), "--summary", str(summary), *plot)
     assert proc.stdout is not None and proc.stderr is not None
     runner = None
