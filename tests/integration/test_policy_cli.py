@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import onnx
+from in_process import bar_main
 from policy_helpers import BAR, ROOT, WAIT_S
 
 DEMO = ROOT / "configs" / "policies" / "demo_arm_swing.onnx"
@@ -20,8 +21,9 @@ def entry(model: onnx.ModelProto, key: str, value: str) -> None:
 
 
 def bar(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([*BAR, *args], cwd=ROOT, capture_output=True, text=True,
-                          timeout=WAIT_S)
+    """``bar ARGS``: the console script's ``main``, in this process (no interpreter start-up
+    and no onnx import per command)."""
+    return bar_main(*args, cwd=ROOT)
 
 
 def test_inspect_the_demo_policy_against_bar_lite() -> None:

@@ -13,7 +13,8 @@ from pathlib import Path
 
 import gymnasium
 import pytest
-from sim_helpers import ROOT, run_bar
+from in_process import bar_main as run_bar  # the console script's main, in this process
+from sim_helpers import ROOT
 
 GYM_ASSETS = Path(gymnasium.__file__).parent / "envs" / "mujoco" / "assets"
 WHEELS = ROOT / ".venv" / "mjcf-wheels"

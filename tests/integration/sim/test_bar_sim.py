@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from in_process import bar_main
 from sim_helpers import BAR, ROOT, bar_lite, run_bar, variant
 
 from bar.record import TOPICS, read_recording
@@ -148,7 +149,7 @@ def test_a_model_that_does_not_compile_is_a_clear_error(tmp_path: Path) -> None:
     broken.write_text("<mujoco><worldbody><body><joint name='a'/></body></worldbody>")
     robot = variant(tmp_path, "model: models/bar_lite.xml", f"model: {broken}")
     for command in (["validate", str(robot)], ["sim", str(robot), "--quiet"]):
-        result = run_bar(*command)
+        result = bar_main(*command)
         assert result.returncode == 1
         assert "cannot be read" in result.stdout + result.stderr
         assert "Traceback" not in result.stdout + result.stderr
@@ -157,7 +158,7 @@ def test_a_model_that_does_not_compile_is_a_clear_error(tmp_path: Path) -> None:
 def test_a_joint_missing_from_the_model_is_named(tmp_path: Path) -> None:
     robot = variant(tmp_path, "{name: waist_yaw,", "{name: waist_pitch,")
     robot.write_text(robot.read_text().replace("waist_yaw,\n", "waist_pitch,\n"))
-    result = run_bar("validate", str(robot))
+    result = bar_main("validate", str(robot))
     assert result.returncode == 1
     assert "['waist_pitch']" in result.stdout
     assert "joints of the model not in the robot: ['waist_yaw']" in result.stdout
@@ -165,7 +166,7 @@ def test_a_joint_missing_from_the_model_is_named(tmp_path: Path) -> None:
 
 def test_a_control_period_that_is_not_whole_physics_steps_is_refused(tmp_path: Path) -> None:
     robot = variant(tmp_path, "update_rate: 500", "update_rate: 300")
-    result = run_bar("validate", str(robot))
+    result = bar_main("validate", str(robot))
     assert result.returncode == 1
     assert "hardware.timestep" in result.stdout
     assert "not a whole number of physics steps" in result.stdout
@@ -174,7 +175,7 @@ def test_a_control_period_that_is_not_whole_physics_steps_is_refused(tmp_path: P
 def test_the_free_floating_variant_runs_held_by_its_support(tmp_path: Path) -> None:
     robot = variant(tmp_path, "base: fixed ", "base: floating ")
     summary_path = tmp_path / "s.json"
-    result = run_bar("sim", str(robot), "--quiet", "--duration", "3", "--summary",
+    result = bar_main("sim", str(robot), "--quiet", "--duration", "3", "--summary",
                      str(summary_path))
     assert result.returncode == 0, result.stderr
     summary = json.loads(summary_path.read_text())
@@ -192,7 +193,7 @@ def test_viewer_without_a_display_says_so_plainly() -> None:
 
 
 def test_a_bad_script_is_a_clear_error() -> None:
-    result = run_bar("sim", "--script", "1.0:dmap", "--quiet")
+    result = bar_main("sim", "--script", "1.0:dmap", "--quiet")
     assert result.returncode == 1
     assert "unknown action 'dmap'" in result.stderr
     assert "Traceback" not in result.stderr
@@ -200,7 +201,7 @@ def test_a_bad_script_is_a_clear_error() -> None:
 
 def test_outputs_go_into_folders_that_do_not_exist_yet(tmp_path: Path) -> None:
     out = tmp_path / "new" / "folder"
-    result = run_bar("sim", str(bar_lite(tmp_path)), "--quiet", "--duration", "1",
+    result = bar_main("sim", str(bar_lite(tmp_path)), "--quiet", "--duration", "1",
                      "--record", str(out / "r.mcap"),
                      "--summary", str(out / "s.json"), "--plot", str(out / "p.png"))
     assert result.returncode == 0, result.stderr
@@ -208,7 +209,7 @@ def test_outputs_go_into_folders_that_do_not_exist_yet(tmp_path: Path) -> None:
 
 
 def test_an_output_that_cannot_be_written_is_a_clear_usage_error_before_the_run() -> None:
-    result = run_bar("sim", "--quiet", "--duration", "1", "--record", "/proc/bar/r.mcap")
+    result = bar_main("sim", "--quiet", "--duration", "1", "--record", "/proc/bar/r.mcap")
     assert result.returncode == 2
     assert "transitions:" not in result.stdout
     assert "cannot write the recording /proc/bar/r.mcap" in result.stderr
@@ -217,6 +218,6 @@ def test_an_output_that_cannot_be_written_is_a_clear_usage_error_before_the_run(
 
 def test_a_duration_that_is_not_positive_is_a_usage_error() -> None:
     for value in ("-1", "0", "nan", "soon"):
-        result = run_bar("sim", "--duration", value, "--quiet")
+        result = bar_main("sim", "--duration", value, "--quiet")
         assert result.returncode == 2, value
         assert "--duration" in result.stderr and "Traceback" not in result.stderr

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+from in_process import bar_main
 
 from bar.config import LoadedConfig
 from bar.errors import Problem
@@ -22,7 +23,6 @@ from bar.validation import controller_facts, validate_path
 ROOT = Path(__file__).resolve().parents[3]
 SHIPPED = ROOT / "statecharts/mode_manager.yaml"
 BAR_LITE = ROOT / "configs/bar_lite.yaml"
-BAR = ROOT / ".venv/bin/bar"
 SHIPPED_TEXT = SHIPPED.read_text()
 LOCATED = re.compile(r"^(?P<file>/\S+?):(?P<line>\d+):(?P<col>\d+): (?P<rest>.+)$")
 
@@ -223,8 +223,8 @@ def test_a_controller_check_needs_the_robot_facts(tmp_path: Path) -> None:
 
 # ------------------------------------------------------------- bar validate
 def bar_validate(*files: Path | str, cwd: Path = ROOT) -> subprocess.CompletedProcess[str]:
-    done = subprocess.run([str(BAR), "validate", *map(str, files)], cwd=cwd,
-                          capture_output=True, text=True, timeout=120)
+    """``bar validate FILES``: the console script's ``main``, in this process."""
+    done = bar_main("validate", *files, cwd=cwd)
     assert "Traceback" not in done.stdout + done.stderr, done.stdout + done.stderr
     return done
 
