@@ -9,6 +9,7 @@ import tempfile
 from pathlib import Path
 
 import pytest
+from in_process import bar_main
 from stop_helpers import BAR, CAN, ENV, ROOT, read_until
 
 from bar.cli.console import Console
@@ -84,8 +85,7 @@ def test_bar_sim_refuses_a_read_only_folder_before_the_run(option: str) -> None:
         folder.chmod(0o555)
         # root may write into a 0555 folder; sysfs refuses everyone a new file
         target = Path("/sys/fs/bar-test") if os.geteuid() == 0 else folder / "out"
-        r = subprocess.run([*BAR, *SIM, option, str(target / "file")], cwd=ROOT, env=ENV,
-                           capture_output=True, text=True, timeout=120)
+        r = bar_main(*SIM, option, str(target / "file"))  # a usage error: no process needed
         assert r.returncode == 2, r.stdout + r.stderr
         what = {"--record": "recording", "--plot": "plot", "--summary": "summary"}[option]
         assert f"bar sim: error: cannot write the {what} {target / 'file'}: cannot create" \

@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+from in_process import bar_main
 from loopback import on_free_port
 
 from bar.cli.main import main
@@ -120,6 +121,9 @@ def test_ctrl_c_or_sigterm_exits_motor_mode_and_reports(sig: int, code: int, rea
 
 
 def test_bar_run_refuses_a_simulation_and_bad_input_plainly(tmp_path: Path) -> None:
+    def bar_run(*args: str) -> subprocess.CompletedProcess[str]:  # refused before any start
+        return bar_main("run", *args)
+
     r = bar_run(str(ROOT / "configs" / "bar_lite.yaml"), "--duration", "1")
     assert r.returncode == 1
     assert "bar run: error: bar run drives hardware on the wall clock" in r.stderr
