@@ -30,7 +30,8 @@ from bar.config.schema import claims_commands
 from bar.control import ControllerKind, ControllerRegistry
 from bar.controllers import default_registry
 from bar.errors import ConfigError, Problem
-from bar.files.yaml_source import load_yaml
+from bar.files.regular import read_regular_file
+from bar.files.yaml_source import MAX_BYTES, load_yaml
 from bar.modes.checks import ControllerFacts, check_chart
 from bar.modes.params import ModeManagerParams
 from bar.modes.spec import Chart, load_chart
@@ -106,6 +107,14 @@ def chart_path(loaded: LoadedConfig) -> Path:
 
 
 def _is_chart_file(path: Path) -> bool:
+    # A chart has a top-level ``statechart`` key, so its text holds the word; a robot file
+    # usually does not. Looking for it in the bytes first spares such a file a second full
+    # parse (the round-trip YAML parser was 40% of validating bar_lite, imports aside).
+    try:
+        if b"statechart" not in read_regular_file(path, MAX_BYTES):
+            return False
+    except OSError:
+        return False  # load_yaml would fail to read it too; check_file reports why
     try:
         data, _ = load_yaml(path)
     except ConfigError:
