@@ -107,7 +107,7 @@ def test_the_recording_reads_back_with_every_topic_and_plots(tmp_path: Path) -> 
     assert len(js[0][1]["position"]) == 23 and js[-1][0] > 9.0
     assert data["/standby_controller/state"][-1][1]["is_finished"] is True
     assert png.stat().st_size > 10_000
-    plotted = run_bar("plot", str(mcap), "-o", str(tmp_path / "again.png"))
+    plotted = bar_main("plot", str(mcap), "-o", str(tmp_path / "again.png"))
     assert plotted.returncode == 0 and (tmp_path / "again.png").exists()
 
 
