@@ -379,6 +379,21 @@ def build() -> tuple[dict[Path, bytes], float]:
     return files, f1
 
 
+def same_content(path: Path, data: bytes) -> bool:
+    """Whether the file at ``path`` holds ``data``; a Parquet file by its table and schema,
+    since each pyarrow release writes its own version into the bytes (``created_by``)."""
+    shipped = path.read_bytes()
+    if shipped == data or path.suffix != ".parquet":
+        return shipped == data
+    import pyarrow.parquet as pq
+
+    try:
+        table = pq.read_table(io.BytesIO(shipped))
+    except Exception:  # not Parquet at all: it differs
+        return False
+    return bool(table.equals(pq.read_table(io.BytesIO(data)), check_metadata=True))
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--check", action="store_true",
@@ -389,7 +404,7 @@ def main() -> int:
     for path, data in files.items():
         name = path.relative_to(ROOT)
         if args.check:
-            same = path.is_file() and path.read_bytes() == data
+            same = path.is_file() and same_content(path, data)
             stale += not same
             print(f"{name}: {'up to date' if same else 'differs; rebuild it'}")
             continue
