@@ -388,10 +388,10 @@ def same_content(path: Path, data: bytes) -> bool:
     import pyarrow.parquet as pq
 
     try:
-        table = pq.read_table(io.BytesIO(shipped))
+        shipped_table, built = pq.read_table(io.BytesIO(shipped)), pq.read_table(io.BytesIO(data))
     except Exception:  # not Parquet at all: it differs
         return False
-    return bool(table.equals(pq.read_table(io.BytesIO(data)), check_metadata=True))
+    return bool(shipped_table.equals(built, check_metadata=True))
 
 
 def main() -> int:
