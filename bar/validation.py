@@ -18,7 +18,7 @@ a robot file goes through: it runs :func:`validate_path` and refuses on any prob
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -60,14 +60,16 @@ class Validated:
     chart: Chart
 
 
-def load_validated(path: str | Path) -> Validated:
+def load_validated(path: str | Path, *, skip: Collection[str] = ()) -> Validated:
     """The validate-then-run guard: :func:`validate_path`, or every problem as one error.
 
     Every command that runs a robot file starts here, so none runs a file that ``bar
     validate`` refuses. Raises :class:`~bar.errors.ConfigError` listing every problem (the
-    CLI prints them, located, without a traceback).
+    CLI prints them, located, without a traceback). ``skip`` names checks of parts the
+    command does not run (the policy runner process runs neither the hardware nor the
+    stack's in-process policies).
     """
-    report = validate_path(path)
+    report = validate_path(path, skip=skip)
     if report.ok and (report.loaded is None or report.chart is None):
         # A statechart or a ROS 2 parameter file passes validate on its own, but runs nothing.
         raise ConfigError([Problem(None, "", f"{path} is not a robot file (a statechart or a "
@@ -165,11 +167,13 @@ def _raw_facts(data: dict[str, object]) -> ControllerFacts | None:
     return ControllerFacts(types=types, fallbacks=fallbacks, mode_controllers=modes, kinds=kinds)
 
 
-def validate_path(path: str | Path, *, open_files: bool = True) -> Report:
+def validate_path(path: str | Path, *, open_files: bool = True,
+                  skip: Collection[str] = ()) -> Report:
     """Check one file completely.
 
     ``open_files=False`` (``bar diagram``) leaves out the checks that open the model and
-    policy files the robot file names: drawing the chart needs none of them.
+    policy files the robot file names: drawing the chart needs none of them. ``skip``
+    leaves out the named checks (:func:`load_validated`).
     """
     path = Path(path)
     report = Report(path)
@@ -186,7 +190,7 @@ def validate_path(path: str | Path, *, open_files: bool = True) -> Report:
     if loaded is None:
         report.problems += _chart_problems_of_broken_file(path)
         return report
-    report.problems += check_loaded(loaded, open_files=open_files)
+    report.problems += check_loaded(loaded, open_files=open_files, skip=skip)
     cpath = chart_path(loaded)
     try:
         report.chart = load_chart(cpath)

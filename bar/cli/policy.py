@@ -285,6 +285,10 @@ def run_attach(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------- run
+RUNNER_SKIPS = ("hardware", "controllers.policies")
+"""Checks ``bar policy run`` leaves out: of parts of the robot file it does not run."""
+
+
 def run_run(args: argparse.Namespace) -> int:
     """The runner process: until SIGINT/SIGTERM (or --duration), then a JSON summary."""
     from bar.runtime.runner import alive_name, make_runner
@@ -292,7 +296,9 @@ def run_run(args: argparse.Namespace) -> int:
     from bar.transport.zenoh_bridge import ZenohBridge
     from bar.validation import load_validated
 
-    report = load_validated(args.config)
+    # The runner process runs neither the hardware nor the stack's in-process policies: the
+    # stack that runs them checks them (bar sim and bar run validate the whole file).
+    report = load_validated(args.config, skip=RUNNER_SKIPS)
     loaded = report.loaded
     transport = loaded.config.transport
     endpoints = args.connect or transport.peer_endpoints()

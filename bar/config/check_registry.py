@@ -23,7 +23,7 @@ all).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import TYPE_CHECKING, Any
@@ -138,11 +138,16 @@ def registered(phase: Phase | None = None) -> list[Check]:
     return [c for c in _CHECKS.values() if phase is None or c.phase is phase]
 
 
-def run_checks(phase: Phase, ctx: CheckContext, *, open_files: bool = True) -> None:
+def run_checks(phase: Phase, ctx: CheckContext, *, open_files: bool = True,
+               skip: Collection[str] = ()) -> None:
     """Run every check of ``phase`` on ``ctx``, in registration order.
 
-    ``open_files=False`` skips the checks that open the files the robot file names.
+    ``open_files=False`` skips the checks that open the files the robot file names; ``skip``
+    names checks a command leaves out because it does not use what they check.
     """
+    unknown = set(skip) - set(_CHECKS)
+    if unknown:
+        raise ValueError(f"no such checks to skip: {sorted(unknown)}")
     for c in registered(phase):
-        if open_files or not c.opens_files:
+        if (open_files or not c.opens_files) and c.name not in skip:
             c.run(ctx)

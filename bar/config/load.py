@@ -17,6 +17,7 @@ checked on its own too (without a robot, so joint names and limits are not check
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from pathlib import Path
 from typing import Any
 
@@ -108,16 +109,17 @@ def _check_ros2_file(
 
 
 def check_loaded(loaded: LoadedConfig, registry: ControllerRegistry | None = None,
-                 *, open_files: bool = True) -> list[Problem]:
+                 *, open_files: bool = True, skip: Collection[str] = ()) -> list[Problem]:
     """The problems of a loaded robot file found by the checks that need it whole.
 
-    ``open_files=False`` skips those that open the files it names (model, policies).
+    ``open_files=False`` skips those that open the files it names (model, policies);
+    ``skip`` names checks to leave out (:func:`~bar.config.check_registry.run_checks`).
     """
     checker = Checker(loaded.positions)
     run_checks(Phase.LOADED, CheckContext(
         checker, registry or default_registry(), loaded.raw, loaded.config, loaded.robot,
         loaded.config.controller_manager, loaded.params, loaded.params, loaded),
-        open_files=open_files)
+        open_files=open_files, skip=skip)
     return checker.problems
 
 

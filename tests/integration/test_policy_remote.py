@@ -213,3 +213,32 @@ def test_a_runner_publishing_another_joint_order_is_rejected(rig: Rig, tmp_path:
 
 def _joints_after(rig: Rig, start: int) -> list[str]:
     return list(rig.loop.stack.manager.table.joint_names[start:])
+
+
+def test_the_runner_process_leaves_out_the_checks_of_what_it_does_not_run(
+    tmp_path: Path,
+) -> None:
+    from in_process import bar_main
+
+    port = free_port()
+    # The hardware model is missing: bar validate (and bar sim, bar run) refuse the file...
+    no_model = robot_file(tmp_path, port, (("model: models/bar_lite.xml",
+                                            "model: models/missing.xml"),), name="no_model.yaml")
+    refused = bar_main("validate", no_model)
+    assert refused.returncode == 1 and "missing.xml" in refused.stdout + refused.stderr
+    # ...but the runner process runs no hardware, so it starts (and stops after 0 s).
+    done = subprocess.run([*BAR, "policy", "run", str(no_model), "--connect",
+                           f"tcp/127.0.0.1:{port}", "--duration", "0"], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert json.loads(done.stdout.strip().splitlines()[-1])["policy"]
+    # The runner's own policy is still checked: a missing one is refused, located.
+    no_policy = robot_file(tmp_path, port, (("\n  policy: policies/demo_arm_swing.onnx",
+                                             "\n  policy: policies/missing.onnx"),),
+                           name="no_policy.yaml")
+    refused = subprocess.run([*BAR, "policy", "run", str(no_policy), "--connect",
+                              f"tcp/127.0.0.1:{port}", "--duration", "0"], cwd=ROOT,
+                             capture_output=True, text=True, timeout=120)
+    assert refused.returncode == 1
+    assert "missing.onnx" in refused.stdout + refused.stderr
+    assert "Traceback" not in refused.stdout + refused.stderr

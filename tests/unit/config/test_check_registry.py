@@ -93,3 +93,24 @@ def test_a_loaded_check_runs_in_validate_but_not_in_a_plain_load(robot_file: Pat
     finally:
         unregister("test.loaded_only")
     assert "test.loaded_only" not in [c.name for c in registered()]
+
+
+def test_a_skipped_check_does_not_run_and_an_unknown_name_to_skip_is_refused(
+    robot_file: Path,
+) -> None:
+    ran: list[str] = []
+
+    @check("test.skippable", Phase.LOADED)
+    def _skippable(ctx: CheckContext) -> None:
+        """Records that it ran."""
+        ran.append("ran")
+
+    try:
+        validate_path(robot_file, skip=("test.skippable",))
+        assert ran == []
+        validate_path(robot_file)
+        assert ran == ["ran"]
+        with pytest.raises(ValueError, match=r"test\.no_such"):
+            validate_path(robot_file, skip=("test.no_such",))
+    finally:
+        unregister("test.skippable")
