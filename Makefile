@@ -42,7 +42,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/tick.py
 	$(BIN)/python bench/modes.py
 	$(BIN)/python bench/sim.py
-	$(BIN)/python bench/session.py
+	$(BIN)/python bench/session.py --commands
 	$(BIN)/python bench/record.py
 	$(BIN)/python bench/policy.py
 	$(BIN)/python bench/can_bus.py

@@ -20,7 +20,10 @@ part of it and shown), and the two together, with the CPU seconds of bar sim and
 runner process over the same span; then both ratios against in-process — the
 session loop, and start-up plus session — and whether the aim is met: the default session
 within 1.5× of the in-process one. ``--commands`` also times the whole ``bar sim`` command
-(a subprocess: imports, validation, start-up, session, exit) each way. The stack listens on
+(a subprocess: imports, validation, start-up, session, exit) each way, and judges the aim
+on it too: in the background the runner's start-up overlaps the session's first seconds,
+which the session-loop figure counts as standing still but the whole command does not
+pay twice. The stack listens on
 a free port.
 
     python bench/session.py [--repeats 3] [--commands]
@@ -203,10 +206,16 @@ def main() -> None:
     proc = median("process", "wall")
     print(f"  ratio process/bare: {proc / bare_wall:.2f}x; in-process/bare: "
           f"{inproc / bare_wall:.2f}x")
-    met = "met" if proc / inproc <= AIM else "NOT met"
-    print(f"  aim: default session within {AIM:g}x of the in-process runner: {met} "
-          f"({proc / inproc:.2f}x session loop, {median('process', 'total') / inproc_total:.2f}x"
-          " with the runner's start-up)")
+    loop_ratio = proc / inproc
+    print(f"  aim: default session within {AIM:g}x of the in-process runner, session loop "
+          f"(standing still for the runner's start-up included): "
+          f"{'met' if loop_ratio <= AIM else 'NOT met'} ({loop_ratio:.2f}x; "
+          f"{median('process', 'total') / inproc_total:.2f}x with the spawn)")
+    if args.commands:
+        whole = cmd["process"] / cmd["inprocess"]
+        print(f"  aim, the whole bar sim command (what a user waits for: imports, validation, "
+              f"the runner's start-up, session, exit): {'met' if whole <= AIM else 'NOT met'} "
+              f"({whole:.2f}x)")
 
 
 if __name__ == "__main__":
